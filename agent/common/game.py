@@ -1,0 +1,61 @@
+"""Game facts every module may need: which way a team attacks, kick-off positions.
+
+Positions are in the field frame (mm, rad); see `spl.field` for the frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+from agent.memory.blocks import GameState
+from spl.field import SPL_2011, FieldGeometry
+
+
+def defended_goal(game_state: GameState, team: str) -> str:
+    """Colour of the goal `team` defends; blue defends the blue goal in the first half by default."""
+    for t in game_state.teams:
+        if t.team == team and t.goal_colour in ("blue", "yellow"):
+            return t.goal_colour
+    first = game_state.first_half
+    if team == "blue":
+        return "blue" if first else "yellow"
+    return "yellow" if first else "blue"
+
+
+def attack_sign(game_state: GameState, team: str) -> int:
+    """+1 when `team` attacks the yellow goal (+x), -1 when it attacks the blue goal."""
+    return 1 if defended_goal(game_state, team) == "blue" else -1
+
+
+# Kick-off positions in the attacking team's frame (x towards the opponent goal), mm and rad.
+_KICKOFF_OWN = {
+    1: (-2800.0, 0.0, 0.0),
+    2: (-1500.0, 700.0, 0.0),
+    3: (-1500.0, -700.0, 0.0),
+    4: (-350.0, 0.0, 0.0),
+}
+_KICKOFF_OTHER = {
+    1: (-2800.0, 0.0, 0.0),
+    2: (-1500.0, 800.0, 0.0),
+    3: (-1500.0, -800.0, 0.0),
+    4: (-1000.0, 0.0, 0.0),
+}
+
+
+def ready_position(player: int, kicking: bool, sign: int, field: FieldGeometry = SPL_2011) -> tuple[float, float, float]:
+    """Legal kick-off position of `player` (field frame). `sign` is the team's attack sign.
+
+    The kicking team's striker stands just outside the centre circle; every robot of the team
+    without kick-off stays in its own half outside the centre circle.
+    """
+    x, y, th = (_KICKOFF_OWN if kicking else _KICKOFF_OTHER)[player]
+    x *= field.field_length / 6000.0
+    if sign > 0:
+        return (x, y, th)
+    return (-x, -y, math.pi)
+
+
+def sideline_entry_position(player: int, sign: int, field: FieldGeometry = SPL_2011) -> list[tuple[float, float, float]]:
+    """Where a robot re-enters after a penalty: its own half at either sideline, facing the field."""
+    x = -sign * field.field_length / 4.0
+    return [(x, field.half_width, -math.pi / 2), (x, -field.half_width, math.pi / 2)]

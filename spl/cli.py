@@ -1,0 +1,60 @@
+"""The `spl` command: one entry point, one subcommand per tool.
+
+Each subcommand lives with the code it drives and is a function `command(argv: list[str]) -> int`
+(exit code); this table only names them.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+COMMANDS: dict[str, tuple[str, str]] = {
+    "match": ("spl.launcher", "Run a whole match: field server, game controller and eight agents"),
+    "field-server": ("field_server.process", "Run the PyBullet field server on its own"),
+    "gamecontroller": ("gamecontroller.process", "Run the game controller on its own"),
+    "agent": ("agent.process", "Run one robot's agent process"),
+    "replay": ("logs.replay", "Run a recorded agent log back through the agent's logic"),
+    "log-info": ("logs.info", "Summarize an MCAP log: channels, counts, time range"),
+    "bench": ("bench.run", "Benchmarks printing JSON figures (match, vision, teamcomm, ...)"),
+    "vision": ("agent.vision.tools", "Run vision on a saved frame and print detections"),
+    "vision-eval": ("agent.vision.evaluation", "Evaluate vision on rendered scenes against the truth"),
+    "colortable": ("agent.vision.colortable_tool", "Build the colour table from rendered frames"),
+    "loc-eval": ("agent.localization.evaluation", "Evaluate localization in scripted scenarios"),
+    "calibrate-kick": ("agent.motion.calibration", "Calibrate the kick engine's distance model"),
+}
+
+
+def usage() -> str:
+    width = max(len(c) for c in COMMANDS)
+    lines = ["usage: spl <command> [options]", "", "commands:"]
+    lines += [f"  {name:<{width}}  {desc}" for name, (_, desc) in COMMANDS.items()]
+    lines += ["", "spl <command> --help shows the options of one command."]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(usage())
+        return 0 if argv else 2
+    name, rest = argv[0], argv[1:]
+    if name not in COMMANDS:
+        print(f"spl: unknown command {name!r}\n\n{usage()}", file=sys.stderr)
+        return 2
+    module_name = COMMANDS[name][0]
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        if exc.name and module_name.startswith(exc.name):
+            print(f"spl {name}: not available in this build ({module_name} is missing)", file=sys.stderr)
+            return 2
+        raise
+    try:
+        return int(module.command(rest) or 0)
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
