@@ -1,8 +1,8 @@
 """Typed records: one definition gives the log schema, the wire encoding and the decoder.
 
 A record is a dataclass whose fields are declared with `quantity(...)` (a number with a unit),
-`flag(...)`, `text(...)`, `numbers(...)` (a list of numbers with a unit) or `records(...)` (a list
-of nested records). From that one definition:
+`flag(...)`, `text(...)`, `blob(...)` (bytes, base64 in JSON), `numbers(...)` (a list of numbers
+with a unit) or `records(...)` (a list of nested records). From that one definition:
 
 * `json_schema(cls)` gives the JSON Schema written into MCAP logs (units and docs included),
 * `encode(obj)` gives compact JSON bytes (the wire and log encoding),
@@ -11,6 +11,8 @@ of nested records). From that one definition:
 
 from __future__ import annotations
 
+import base64
+import binascii
 import dataclasses
 import json
 import math
@@ -48,6 +50,11 @@ def numbers(length: int = 0, unit: str = "", doc: str = "", fill: float = 0.0) -
     return field(default_factory=lambda: [fill] * length, metadata={"unit": unit, "doc": doc})
 
 
+def blob(doc: str = "") -> Any:
+    """A byte string (base64 text in JSON, `contentEncoding: base64` in the schema)."""
+    return field(default=b"", metadata={"unit": "", "doc": doc})
+
+
 def records(doc: str = "") -> Any:
     """A variable-length list of nested records."""
     return field(default_factory=list, metadata={"unit": "", "doc": doc})
@@ -81,7 +88,7 @@ def is_record(cls: Any) -> bool:
 
 
 # ---- field plans ------------------------------------------------------------------------------
-_FLOAT, _INT, _BOOL, _STR, _FLOATS, _INTS, _RECORD, _RECORDS, _STRS = range(9)
+_FLOAT, _INT, _BOOL, _STR, _FLOATS, _INTS, _RECORD, _RECORDS, _STRS, _BYTES = range(10)
 
 
 @lru_cache(maxsize=None)
@@ -100,6 +107,8 @@ def _plan(cls: type) -> tuple[tuple[str, int, Any, dict], ...]:
             kind, sub = _INT, None
         elif tp is str:
             kind, sub = _STR, None
+        elif tp is bytes:
+            kind, sub = _BYTES, None
         elif origin is list and args and args[0] is float:
             kind, sub = _FLOATS, None
         elif origin is list and args and args[0] is int:
@@ -136,6 +145,8 @@ def to_dict(obj: Any) -> dict:
             d[name] = bool(v)
         elif kind == _INTS:
             d[name] = [int(x) for x in v]
+        elif kind == _BYTES:
+            d[name] = base64.b64encode(bytes(v)).decode("ascii")
         else:
             d[name] = v
     return d
@@ -176,6 +187,16 @@ def from_dict(cls: type[T], d: Any) -> T:
             if not isinstance(v, str):
                 raise _bad(cls, name, f"expected a string, got {type(v).__name__}")
             kwargs[name] = v
+        elif kind == _BYTES:
+            if isinstance(v, (bytes, bytearray, memoryview)):
+                kwargs[name] = bytes(v)
+                continue
+            if not isinstance(v, str):
+                raise _bad(cls, name, f"expected base64 text, got {type(v).__name__}")
+            try:
+                kwargs[name] = base64.b64decode(v, validate=True)
+            except (binascii.Error, ValueError):
+                raise _bad(cls, name, "not valid base64") from None
         elif kind in (_FLOATS, _INTS, _STRS, _RECORDS):
             if not isinstance(v, list):
                 raise _bad(cls, name, f"expected a list, got {type(v).__name__}")
@@ -239,6 +260,8 @@ def json_schema_dict(cls: type) -> dict:
             p = {"type": "boolean"}
         elif kind == _STR:
             p = {"type": "string"}
+        elif kind == _BYTES:
+            p = {"type": "string", "contentEncoding": "base64"}
         elif kind == _FLOATS:
             p = {"type": "array", "items": dict(num)}
         elif kind == _INTS:

@@ -1,0 +1,365 @@
+"""The simulated field: PyBullet world with the carpet, goals, ball and robots.
+
+Physics model (chosen by measurement, see ARCHITECTURE.md): each robot's torso is held upright
+by a force-limited constraint that is moved by the walk model every step, so robots push the
+ball and block each other with bounded force instead of passing through; the legs, arms and head
+are driven by position motors to the joint targets the agent's motion module sends, so legs swing
+and a kicking foot strikes the ball with its real velocity. Feet and tibias collide with the ball
+and with other robots but not with the carpet (the walk model carries the weight).
+
+Units at this boundary: mm, rad, s (PyBullet works in metres internally).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet
+from pybullet_utils import bullet_client
+
+from agent.memory.blocks import GroundTruth, RobotState, SensorReadings
+from field_server.robot_model import urdf_path
+from spl.field import SPL_2011, FieldGeometry
+from spl.nao import (
+    JOINT_LIMITS,
+    JOINT_NAMES,
+    STAND_TORSO_HEIGHT,
+    WALK_ACC_OMEGA,
+    WALK_ACC_X,
+    WALK_ACC_Y,
+    WALK_MAX_OMEGA,
+    WALK_MAX_VX,
+    WALK_MAX_VX_BACK,
+    WALK_MAX_VY,
+    stand_posture,
+)
+
+TICK_SECONDS = 0.01
+"""One simulation tick (the report's 100 Hz motion rate)."""
+MAX_TARGET_LAG = 0.04
+"""m: how far the walk target may run ahead of a blocked torso."""
+
+
+@dataclass
+class PhysicsSettings:
+    substeps: int = 2
+    """Physics steps per 10 ms tick."""
+    solver_iterations: int = 10
+    base_max_force: float = 250.0
+    """N: force limit of the constraint carrying each torso (bounds pushing)."""
+    joint_force: float = 30.0
+    """N*m: position-motor force limit of the joints."""
+    joint_max_velocity: float = 12.0
+    """rad/s: joint speed limit of the position motors."""
+    ball_rolling_friction: float = 0.005
+    ball_lateral_friction: float = 0.6
+    ball_restitution: float = 0.45
+    ball_linear_damping: float = 0.0
+    ball_angular_damping: float = 0.0
+
+
+@dataclass
+class WalkNoise:
+    """Per-robot systematic walk error and random noise (drawn from the match seed)."""
+
+    bias_x: float = 0.0
+    """Relative error of executed forward speed (e.g. 0.05 = 5 % faster)."""
+    bias_y: float = 0.0
+    bias_omega: float = 0.0
+    sigma_v: float = 10.0
+    """mm/s: random noise of executed speeds."""
+    sigma_omega: float = 0.02
+    """rad/s: random noise of executed turn rate."""
+    odometry_sigma: float = 0.01
+    """Relative noise of reported odometry increments."""
+
+
+@dataclass
+class SimRobot:
+    team: str
+    player: int
+    body: int
+    constraint: int
+    noise: WalkNoise
+    vel: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    """Walk speeds being executed (vx mm/s, vy mm/s, omega rad/s), after acceleration limits."""
+    command: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    joint_targets: list[float] = field(default_factory=stand_posture)
+    odometry: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    kick_active: bool = False
+    penalized: bool = False
+    active: bool = True
+    fallen: bool = False
+    yaw: float = 0.0
+    """Heading the walk is carrying the torso to (rad)."""
+    target: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    """Position the walk is carrying the torso to (m, PyBullet units)."""
+
+    @property
+    def key(self) -> str:
+        return f"{self.team}-{self.player}"
+
+
+def _clamp(v: float, lo: float, hi: float) -> float:
+    return lo if v < lo else hi if v > hi else v
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+class FieldWorld:
+    """The PyBullet world of one match."""
+
+    def __init__(self, rng: np.random.Generator, geometry: FieldGeometry = SPL_2011, settings: PhysicsSettings | None = None):
+        self.geometry = geometry
+        self.settings = settings or PhysicsSettings()
+        self.rng = rng
+        self.p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        p = self.p
+        p.setGravity(0, 0, -9.81)
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=TICK_SECONDS / self.settings.substeps,
+            numSolverIterations=self.settings.solver_iterations,
+            deterministicOverlappingPairs=1,
+        )
+        self.robots: dict[str, SimRobot] = {}
+        self._joint_ids = list(range(len(JOINT_NAMES)))
+        self._build_field()
+        self.ball = self._build_ball()
+        self.sim_time = 0.0
+        self.ball_frozen_at: tuple[float, float] | None = None
+
+    # ---- construction -------------------------------------------------------------------
+    def _static_box(self, half: tuple[float, float, float], pos: tuple[float, float, float], rgba) -> int:
+        p = self.p
+        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half)
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=rgba)
+        return p.createMultiBody(0, col, vis, basePosition=pos)
+
+    def _build_field(self) -> None:
+        p, g = self.p, self.geometry
+        col = p.createCollisionShape(p.GEOM_PLANE)
+        self.carpet = p.createMultiBody(0, col, -1, basePosition=(0, 0, 0))
+        p.changeDynamics(self.carpet, -1, lateralFriction=0.8, rollingFriction=0.0, restitution=0.3)
+        for colour in ("yellow", "blue"):
+            rgba = (0.95, 0.85, 0.1, 1) if colour == "yellow" else (0.1, 0.3, 0.95, 1)
+            sign = 1.0 if colour == "yellow" else -1.0
+            r = g.goal_post_radius / 1000.0
+            h = g.goal_height / 1000.0
+            for post in g.posts_of(colour):
+                c = p.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=h)
+                v = p.createVisualShape(p.GEOM_CYLINDER, radius=r, length=h, rgbaColor=rgba)
+                b = p.createMultiBody(0, c, v, basePosition=(post.x / 1000.0, post.y / 1000.0, h / 2))
+                p.changeDynamics(b, -1, restitution=0.5)
+            gx = (g.half_length + g.goal_post_radius) / 1000.0 * sign
+            hw = g.goal_width / 2000.0
+            depth = g.goal_depth / 1000.0
+            self._static_box((r, hw, r), (gx, 0, h), rgba)  # crossbar
+            net = (0.5, 0.5, 0.5, 1)
+            back = gx + sign * depth
+            self._static_box((0.01, hw, h / 2), (back, 0, h / 2), net)
+            for sy in (1, -1):
+                self._static_box((depth / 2, 0.01, h / 2), (gx + sign * depth / 2, sy * hw, h / 2), net)
+
+    def _build_ball(self) -> int:
+        p, g, s = self.p, self.geometry, self.settings
+        r = g.ball_radius / 1000.0
+        col = p.createCollisionShape(p.GEOM_SPHERE, radius=r)
+        vis = p.createVisualShape(p.GEOM_SPHERE, radius=r, rgbaColor=(1.0, 0.45, 0.0, 1))
+        ball = p.createMultiBody(g.ball_mass, col, vis, basePosition=(0, 0, r))
+        p.changeDynamics(
+            ball, -1,
+            rollingFriction=s.ball_rolling_friction, spinningFriction=0.0005,
+            lateralFriction=s.ball_lateral_friction, restitution=s.ball_restitution,
+            linearDamping=s.ball_linear_damping, angularDamping=s.ball_angular_damping,
+        )
+        return ball
+
+    def add_robot(self, team: str, player: int, x: float, y: float, theta: float, noise: WalkNoise | None = None) -> SimRobot:
+        p = self.p
+        z = STAND_TORSO_HEIGHT / 1000.0 + 0.002
+        orn = p.getQuaternionFromEuler((0, 0, theta))
+        body = p.loadURDF(urdf_path(team), basePosition=(x / 1000.0, y / 1000.0, z), baseOrientation=orn, flags=p.URDF_USE_INERTIA_FROM_FILE)
+        assert p.getNumJoints(body) == len(JOINT_NAMES)
+        for j in range(p.getNumJoints(body)):
+            name = p.getJointInfo(body, j)[1].decode()
+            assert name == JOINT_NAMES[j], (name, JOINT_NAMES[j])
+            p.changeDynamics(body, j, lateralFriction=0.6, restitution=0.2)
+        p.setCollisionFilterPair(body, self.carpet, -1, -1, 0)
+        for j in range(p.getNumJoints(body)):
+            p.setCollisionFilterPair(body, self.carpet, j, -1, 0)
+        for j, q in enumerate(stand_posture()):
+            p.resetJointState(body, j, q)
+        cid = p.createConstraint(body, -1, -1, -1, p.JOINT_FIXED, (0, 0, 0), (0, 0, 0), (x / 1000.0, y / 1000.0, z), childFrameOrientation=orn)
+        p.changeConstraint(cid, maxForce=self.settings.base_max_force)
+        robot = SimRobot(team, player, body, cid, noise or WalkNoise(), yaw=theta, target=np.array([x / 1000.0, y / 1000.0]))
+        self.robots[robot.key] = robot
+        return robot
+
+    # ---- commands -------------------------------------------------------------------------
+    def set_command(self, key: str, vx: float, vy: float, omega: float, joint_targets: list[float] | None, kick_active: bool) -> None:
+        r = self.robots[key]
+        r.command[:] = (
+            _clamp(vx, -WALK_MAX_VX_BACK, WALK_MAX_VX),
+            _clamp(vy, -WALK_MAX_VY, WALK_MAX_VY),
+            _clamp(omega, -WALK_MAX_OMEGA, WALK_MAX_OMEGA),
+        )
+        if joint_targets is not None and len(joint_targets) == len(JOINT_NAMES):
+            r.joint_targets = [_clamp(q, *JOINT_LIMITS[n]) for q, n in zip(joint_targets, JOINT_NAMES)]
+        r.kick_active = kick_active
+
+    def stop_robot(self, key: str) -> None:
+        r = self.robots[key]
+        r.command[:] = 0.0
+        r.vel[:] = 0.0
+
+    def place_robot(self, key: str, x: float, y: float, theta: float) -> None:
+        r = self.robots[key]
+        p = self.p
+        z = STAND_TORSO_HEIGHT / 1000.0 + 0.002
+        orn = p.getQuaternionFromEuler((0, 0, theta))
+        p.resetBasePositionAndOrientation(r.body, (x / 1000.0, y / 1000.0, z), orn)
+        p.resetBaseVelocity(r.body, (0, 0, 0), (0, 0, 0))
+        p.changeConstraint(r.constraint, (x / 1000.0, y / 1000.0, z), jointChildFrameOrientation=orn, maxForce=self.settings.base_max_force)
+        r.yaw = theta
+        r.target[:] = (x / 1000.0, y / 1000.0)
+        r.vel[:] = 0.0
+
+    def remove_robot_from_field(self, key: str) -> None:
+        """Move a robot off the carpet (a penalized or crashed robot), out of play."""
+        r = self.robots[key]
+        idx = int(r.player) + (0 if r.team == "blue" else 4)
+        self.place_robot(key, -3000.0 + idx * 700.0, self.geometry.carpet_width / 2 + 800.0, -math.pi / 2)
+        self.stop_robot(key)
+
+    def place_ball(self, x: float, y: float) -> None:
+        r = self.geometry.ball_radius / 1000.0
+        self.p.resetBasePositionAndOrientation(self.ball, (x / 1000.0, y / 1000.0, r), (0, 0, 0, 1))
+        self.p.resetBaseVelocity(self.ball, (0, 0, 0), (0, 0, 0))
+
+    def freeze_ball(self, at: tuple[float, float] | None) -> None:
+        """Hold the ball at a spot (ready/set: nobody may move it), or release it with None."""
+        self.ball_frozen_at = at
+        if at is not None:
+            self.place_ball(*at)
+
+    # ---- stepping -------------------------------------------------------------------------
+    def _walk(self, r: SimRobot, dt: float) -> None:
+        """Acceleration limits, noise, and the constraint target for this tick."""
+        p = self.p
+        acc = (WALK_ACC_X, WALK_ACC_Y, WALK_ACC_OMEGA)
+        target = r.command if not (r.kick_active or r.fallen or r.penalized) else np.zeros(3)
+        for i in range(3):
+            dv = _clamp(target[i] - r.vel[i], -acc[i] * dt, acc[i] * dt)
+            r.vel[i] += dv
+        n = r.noise
+        moving = bool(np.any(np.abs(r.vel) > 1e-6))
+        ex = r.vel[0] * (1 + n.bias_x)
+        ey = r.vel[1] * (1 + n.bias_y)
+        eo = r.vel[2] * (1 + n.bias_omega)
+        if moving:
+            ex += self.rng.normal(0, n.sigma_v)
+            ey += self.rng.normal(0, n.sigma_v)
+            eo += self.rng.normal(0, n.sigma_omega)
+            # odometry: what the walk believes it did, with relative noise
+            od = r.vel * dt * (1 + self.rng.normal(0, n.odometry_sigma, 3))
+            c, s = math.cos(r.odometry[2]), math.sin(r.odometry[2])
+            r.odometry[0] += c * od[0] - s * od[1]
+            r.odometry[1] += s * od[0] + c * od[1]
+            r.odometry[2] = _wrap(r.odometry[2] + od[2])
+        pos, _ = p.getBasePositionAndOrientation(r.body)
+        yaw = r.yaw + eo * dt
+        c, s = math.cos(yaw), math.sin(yaw)
+        tx = r.target[0] + (c * ex - s * ey) * dt / 1000.0
+        ty = r.target[1] + (s * ex + c * ey) * dt / 1000.0
+        # a blocked robot does not wind up: the target stays within a few cm of the torso
+        dx, dy = tx - pos[0], ty - pos[1]
+        lag = math.hypot(dx, dy)
+        if lag > MAX_TARGET_LAG:
+            tx, ty = pos[0] + dx * MAX_TARGET_LAG / lag, pos[1] + dy * MAX_TARGET_LAG / lag
+        half_l = self.geometry.carpet_length / 2000.0 + 1.5
+        half_w = self.geometry.carpet_width / 2000.0 + 1.5
+        r.target[:] = (_clamp(tx, -half_l, half_l), _clamp(ty, -half_w, half_w))
+        r.yaw = _wrap(yaw)
+        z = STAND_TORSO_HEIGHT / 1000.0 + 0.002
+        p.changeConstraint(r.constraint, (r.target[0], r.target[1], z), jointChildFrameOrientation=p.getQuaternionFromEuler((0, 0, r.yaw)), maxForce=self.settings.base_max_force)
+
+    def step(self) -> None:
+        """Advance one 10 ms tick."""
+        p, s = self.p, self.settings
+        dt = TICK_SECONDS
+        for r in self.robots.values():
+            if not r.active:
+                continue
+            self._walk(r, dt)
+            p.setJointMotorControlArray(
+                r.body, self._joint_ids, p.POSITION_CONTROL,
+                targetPositions=r.joint_targets,
+                forces=[s.joint_force] * len(self._joint_ids),
+                positionGains=[0.3] * len(self._joint_ids),
+            )
+        if self.ball_frozen_at is not None:
+            self.place_ball(*self.ball_frozen_at)
+        for _ in range(s.substeps):
+            p.stepSimulation()
+        self.sim_time += dt
+
+    # ---- reading ----------------------------------------------------------------------------
+    def ball_state(self) -> tuple[float, float, float, float]:
+        pos, _ = self.p.getBasePositionAndOrientation(self.ball)
+        vel, _ = self.p.getBaseVelocity(self.ball)
+        return pos[0] * 1000.0, pos[1] * 1000.0, vel[0] * 1000.0, vel[1] * 1000.0
+
+    def robot_pose(self, key: str) -> tuple[float, float, float]:
+        r = self.robots[key]
+        pos, orn = self.p.getBasePositionAndOrientation(r.body)
+        yaw = self.p.getEulerFromQuaternion(orn)[2]
+        return pos[0] * 1000.0, pos[1] * 1000.0, yaw
+
+    def sensors(self, key: str) -> SensorReadings:
+        """What the robot's own sensors report (no field pose)."""
+        r = self.robots[key]
+        p = self.p
+        states = p.getJointStates(r.body, self._joint_ids)
+        _, orn = p.getBasePositionAndOrientation(r.body)
+        roll, pitch, _ = p.getEulerFromQuaternion(orn)
+        _, ang = p.getBaseVelocity(r.body)
+        n = self.rng.normal(0, 1, 5)
+        return SensorReadings(
+            joint_names=list(JOINT_NAMES),
+            joint_angles=[s[0] + 0.001 * k for s, k in zip(states, self.rng.normal(0, 1, len(states)))],
+            imu_roll=roll + 0.002 * n[0],
+            imu_pitch=pitch + 0.002 * n[1],
+            gyro_x=ang[0] + 0.01 * n[2],
+            gyro_y=ang[1] + 0.01 * n[3],
+            gyro_z=ang[2] + 0.01 * n[4],
+            foot_contact_left=not r.fallen,
+            foot_contact_right=not r.fallen,
+            odometry_x=float(r.odometry[0]),
+            odometry_y=float(r.odometry[1]),
+            odometry_theta=float(r.odometry[2]),
+            torso_height=STAND_TORSO_HEIGHT,
+            kick_active=r.kick_active,
+            fallen=r.fallen,
+        )
+
+    def truth(self) -> GroundTruth:
+        bx, by, bvx, bvy = self.ball_state()
+        robots = []
+        for r in self.robots.values():
+            x, y, th = self.robot_pose(r.key)
+            robots.append(RobotState(
+                team=r.team, player=r.player, x=x, y=y, theta=th,
+                head_yaw=self.p.getJointState(r.body, 0)[0], head_pitch=self.p.getJointState(r.body, 1)[0],
+                fallen=r.fallen, penalized=r.penalized, active=r.active,
+            ))
+        return GroundTruth(sim_time=self.sim_time, ball_x=bx, ball_y=by, ball_vx=bvx, ball_vy=bvy, robots=robots)
+
+    def close(self) -> None:
+        try:
+            self.p.disconnect()
+        except pybullet.error:
+            pass

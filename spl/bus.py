@@ -1,0 +1,158 @@
+"""Bus conventions: Zenoh session configuration and every key expression of a match.
+
+All keys of a match live under `spl/<match_id>/`, so two matches on one machine never cross.
+Ground truth lives under an `@truth` chunk: wildcards (`*`, `**`) never match chunks starting
+with `@`, so no agent receives it by accident; a simulator interface that needs it (oracle
+perception, rendering) names the key explicitly.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import socket
+from dataclasses import dataclass, field
+
+import zenoh
+
+MATCH_ID_RE = re.compile(r"^[A-Za-z0-9_\-]{1,64}$")
+TEAMS = ("blue", "red")
+PLAYERS = (1, 2, 3, 4)
+
+
+class BusError(RuntimeError):
+    """The bus could not be set up (bad endpoint, port in use, ...)."""
+
+
+def check_match_id(match_id: str) -> str:
+    if not MATCH_ID_RE.match(match_id):
+        raise ValueError(f"match id {match_id!r} must be 1-64 letters, digits, '-' or '_'")
+    return match_id
+
+
+@dataclass(frozen=True)
+class Keys:
+    """Key expressions of one match."""
+
+    match_id: str
+
+    @property
+    def prefix(self) -> str:
+        return f"spl/{self.match_id}"
+
+    # simulator <-> agent, per robot
+    def sensors(self, team: str, player: int) -> str:
+        return f"{self.prefix}/sim/{team}/{player}/sensors"
+
+    def command(self, team: str, player: int) -> str:
+        return f"{self.prefix}/sim/{team}/{player}/command"
+
+    def all_commands(self) -> str:
+        return f"{self.prefix}/sim/*/*/command"
+
+    # ground truth (explicit subscription only)
+    @property
+    def truth(self) -> str:
+        return f"{self.prefix}/@truth/world"
+
+    # game controller
+    @property
+    def game_state(self) -> str:
+        return f"{self.prefix}/gc/state"
+
+    @property
+    def gc_clock(self) -> str:
+        return f"{self.prefix}/gc/clock"
+
+    @property
+    def gc_reply(self) -> str:
+        return f"{self.prefix}/gc/reply"
+
+    # team communication
+    def team_message(self, team: str, player: int) -> str:
+        return f"{self.prefix}/team/{team}/{player}"
+
+    def team_messages(self, team: str) -> str:
+        return f"{self.prefix}/team/{team}/*"
+
+    # match control
+    @property
+    def start(self) -> str:
+        return f"{self.prefix}/control/start"
+
+    @property
+    def stop(self) -> str:
+        return f"{self.prefix}/control/stop"
+
+    @property
+    def status(self) -> str:
+        return f"{self.prefix}/control/status"
+
+    # liveliness
+    def alive(self, role: str) -> str:
+        return f"{self.prefix}/alive/{role}"
+
+    @property
+    def alive_all(self) -> str:
+        return f"{self.prefix}/alive/**"
+
+
+def agent_role(team: str, player: int) -> str:
+    return f"agent/{team}/{player}"
+
+
+FIELD_SERVER_ROLE = "field-server"
+GAMECONTROLLER_ROLE = "gamecontroller"
+
+
+@dataclass
+class Endpoints:
+    """Where a process listens and whom it connects to (Zenoh endpoints like tcp/127.0.0.1:7447)."""
+
+    listen: list[str] = field(default_factory=list)
+    connect: list[str] = field(default_factory=list)
+
+
+ENDPOINT_RE = re.compile(r"^(tcp|udp|quic|tls|unixsock-stream)/.+")
+
+
+def check_endpoint(e: str) -> str:
+    if not ENDPOINT_RE.match(e):
+        raise ValueError(f"bad Zenoh endpoint {e!r} (expected e.g. tcp/127.0.0.1:7447)")
+    return e
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def port_in_use(host: str, port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((host, port))
+        except OSError:
+            return True
+    return False
+
+
+def open_session(endpoints: Endpoints, lease_ms: int = 2000) -> zenoh.Session:
+    """A peer-mode session with explicit endpoints and multicast scouting off."""
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("listen/endpoints", json.dumps(endpoints.listen or ["tcp/127.0.0.1:0"]))
+    if endpoints.connect:
+        conf.insert_json5("connect/endpoints", json.dumps(endpoints.connect))
+    conf.insert_json5("transport/shared_memory/enabled", "false")
+    conf.insert_json5("transport/link/tx/lease", str(lease_ms))
+    for e in endpoints.listen:
+        m = re.match(r"^tcp/([^:]+):(\d+)$", e)
+        if m and int(m.group(2)) != 0 and port_in_use(m.group(1), int(m.group(2))):
+            raise BusError(f"cannot listen on {e}: port {m.group(2)} is in use")
+    try:
+        return zenoh.open(conf)
+    except Exception as exc:  # zenoh raises a generic error type
+        raise BusError(f"cannot open the Zenoh session ({exc})") from None
