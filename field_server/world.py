@@ -44,7 +44,7 @@ MAX_TARGET_LAG = 0.04
 
 @dataclass
 class PhysicsSettings:
-    substeps: int = 2
+    substeps: int = 1
     """Physics steps per 10 ms tick."""
     solver_iterations: int = 10
     base_max_force: float = 250.0
@@ -329,7 +329,6 @@ class FieldWorld:
         _, ang = p.getBaseVelocity(r.body)
         n = self.rng.normal(0, 1, 5)
         return SensorReadings(
-            joint_names=list(JOINT_NAMES),
             joint_angles=[s[0] + 0.001 * k for s, k in zip(states, self.rng.normal(0, 1, len(states)))],
             imu_roll=roll + 0.002 * n[0],
             imu_pitch=pitch + 0.002 * n[1],

@@ -156,3 +156,70 @@ def open_session(endpoints: Endpoints, lease_ms: int = 2000) -> zenoh.Session:
         return zenoh.open(conf)
     except Exception as exc:  # zenoh raises a generic error type
         raise BusError(f"cannot open the Zenoh session ({exc})") from None
+
+
+class Waker:
+    """Wakes a main loop that blocks on a Zenoh channel receiver.
+
+    Channel receivers (`FifoChannel`) are the cheapest way to receive (no Python callback per
+    message), but `recv()` has no timeout. A `Waker` owns a thread that publishes a marker on the
+    channel's key when asked to (e.g. from a liveliness callback, which must not call Zenoh
+    itself), or when the main loop has made no progress for a while (a stall watch), so the
+    blocked `recv()` returns and the loop can look at what happened.
+    """
+
+    def __init__(self, session: zenoh.Session, poll: float = 0.5) -> None:
+        import threading
+        import time
+
+        self.session = session
+        self._cv = threading.Condition()
+        self._pending: list[tuple[str, bytes]] = []
+        self._watch: tuple[float, str, bytes] | None = None
+        self._last = time.monotonic()
+        self._poll = poll
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name="waker", daemon=True)
+        self._thread.start()
+
+    def wake(self, key: str, payload: bytes) -> None:
+        """Publish `payload` on `key` soon (safe to call from Zenoh callbacks)."""
+        with self._cv:
+            self._pending.append((key, payload))
+            self._cv.notify()
+
+    def watch(self, seconds: float, key: str, payload: bytes) -> None:
+        """Publish `payload` on `key` whenever `progress()` has not been called for `seconds`."""
+        self._watch = (seconds, key, payload)
+        self.progress()
+
+    def progress(self) -> None:
+        """The main loop moved on (cheap: no lock, no wake-up)."""
+        import time
+
+        self._last = time.monotonic()
+
+    def _run(self) -> None:
+        import time
+
+        while True:
+            with self._cv:
+                if not self._closed and not self._pending:
+                    self._cv.wait(self._poll)
+                if self._closed:
+                    return
+                items, self._pending = self._pending, []
+                w = self._watch
+                if w is not None and time.monotonic() - self._last > w[0]:
+                    items.append((w[1], w[2]))
+                    self._last = time.monotonic()
+            for key, payload in items:
+                try:
+                    self.session.put(key, payload)
+                except Exception:
+                    return
+
+    def close(self) -> None:
+        with self._cv:
+            self._closed = True
+            self._cv.notify()

@@ -7,6 +7,7 @@ Each subcommand lives with the code it drives and is a function `command(argv: l
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -50,7 +51,18 @@ def main(argv: list[str] | None = None) -> int:
             print(f"spl {name}: not available in this build ({module_name} is missing)", file=sys.stderr)
             return 2
         raise
+    profile_dir = os.environ.get("SPL_PROFILE")
     try:
+        if profile_dir:
+            # SPL_PROFILE=DIR: write a cProfile of this command to DIR/<command>-<pid>.prof
+            import cProfile
+
+            os.makedirs(profile_dir, exist_ok=True)
+            prof = cProfile.Profile()
+            try:
+                return int(prof.runcall(module.command, rest) or 0)
+            finally:
+                prof.dump_stats(os.path.join(profile_dir, f"{name}-{os.getpid()}.prof"))
         return int(module.command(rest) or 0)
     except KeyboardInterrupt:
         return 130

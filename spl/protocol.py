@@ -93,6 +93,7 @@ class ControllerReply:
     state: GameState = nested(GameState, "current game state")
     placements: list[PlacementCommand] = records("placements to carry out now")
     freeze_ball: bool = flag(False, "hold the ball still (not playing)")
+    game_over: bool = flag(False, "the last half has ended")
 
 
 @record

@@ -125,8 +125,8 @@ def _plan(cls: type) -> tuple[tuple[str, int, Any, dict], ...]:
     return tuple(out)
 
 
-def to_dict(obj: Any) -> dict:
-    """The record as plain JSON-compatible data (non-finite floats become None)."""
+def to_dict_generic(obj: Any) -> dict:
+    """The record as plain JSON-compatible data (non-finite floats become None); reference version."""
     d = {}
     for name, kind, sub, _ in _plan(type(obj)):
         v = getattr(obj, name)
@@ -136,9 +136,9 @@ def to_dict(obj: Any) -> dict:
         elif kind == _FLOATS:
             d[name] = [float(x) if math.isfinite(x) else None for x in v]
         elif kind == _RECORD:
-            d[name] = to_dict(v)
+            d[name] = to_dict_generic(v)
         elif kind == _RECORDS:
-            d[name] = [to_dict(x) for x in v]
+            d[name] = [to_dict_generic(x) for x in v]
         elif kind == _INT:
             d[name] = int(v)
         elif kind == _BOOL:
@@ -164,8 +164,8 @@ def _float(cls: type, name: str, v: Any) -> float:
     return float(v)
 
 
-def from_dict(cls: type[T], d: Any) -> T:
-    """Rebuild a record from plain data; missing fields take their defaults."""
+def from_dict_generic(cls: type[T], d: Any) -> T:
+    """Rebuild a record from plain data; missing fields take their defaults; reference version."""
     if not isinstance(d, dict):
         raise RecordError(f"{cls.__name__}: expected an object, got {type(d).__name__}")
     kwargs = {}
@@ -215,6 +215,152 @@ def from_dict(cls: type[T], d: Any) -> T:
         elif kind == _RECORD:
             kwargs[name] = from_dict(sub, v)
     return cls(**kwargs)
+
+
+# ---- compiled converters ------------------------------------------------------------------------
+# The generic converters above walk the field plan for every message; the per-tick messages are
+# converted often enough that each record type gets a generated function doing the same work
+# without the interpretation. Both must agree (tests compare them).
+
+_BIG = 1.7976931348623157e308
+
+
+def _fin(v: float) -> float | None:
+    v = float(v)
+    return v if -_BIG <= v <= _BIG else None
+
+
+def _fins(vs: Any) -> list:
+    return [x if -_BIG <= x <= _BIG else None for x in map(float, vs)]
+
+
+def _num(cls_name: str, name: str, v: Any) -> float:
+    t = type(v)
+    if t is float:
+        return v
+    if t is int:
+        return float(v)
+    if v is None:
+        return math.nan
+    raise RecordError(f"{cls_name}.{name}: expected a number, got {t.__name__}")
+
+
+def _nums(cls_name: str, name: str, v: Any) -> list:
+    if type(v) is not list:
+        raise RecordError(f"{cls_name}.{name}: expected a list, got {type(v).__name__}")
+    out = []
+    for x in v:
+        t = type(x)
+        if t is float:
+            out.append(x)
+        elif t is int:
+            out.append(float(x))
+        elif x is None:
+            out.append(math.nan)
+        else:
+            raise RecordError(f"{cls_name}.{name}: expected a number, got {t.__name__}")
+    return out
+
+
+@lru_cache(maxsize=None)
+def _compiled_to_dict(cls: type):
+    plan = _plan(cls)
+    if any(kind == _BYTES for _, kind, _, _ in plan):
+        return to_dict_generic
+    env: dict[str, Any] = {"_fin": _fin, "_fins": _fins}
+    items = []
+    for i, (name, kind, sub, _) in enumerate(plan):
+        a = f"o.{name}"
+        if kind == _FLOAT:
+            e = f"_fin({a})"
+        elif kind == _INT:
+            e = f"int({a})"
+        elif kind == _BOOL:
+            e = f"bool({a})"
+        elif kind == _STR:
+            e = a
+        elif kind == _FLOATS:
+            e = f"_fins({a})"
+        elif kind == _INTS:
+            e = f"[int(x) for x in {a}]"
+        elif kind == _STRS:
+            e = f"list({a})"
+        elif kind == _RECORD:
+            env[f"_s{i}"] = sub
+            e = f"_td({a})"
+        else:
+            e = f"[_td(x) for x in {a}]"
+        items.append(f"{name!r}: {e}")
+    env["_td"] = to_dict
+    src = f"def _f(o):\n    return {{{', '.join(items)}}}\n"
+    exec(src, env)  # noqa: S102 - generated from the record's own field list
+    return env["_f"]
+
+
+@lru_cache(maxsize=None)
+def _compiled_from_dict(cls: type):
+    plan = _plan(cls)
+    if any(kind == _BYTES for _, kind, _, _ in plan):
+        return lambda d: from_dict_generic(cls, d)
+    cname = cls.__name__
+    env: dict[str, Any] = {"_num": _num, "_nums": _nums, "RecordError": RecordError, "_cls": cls, "_fd": from_dict}
+    lines = ["def _f(d):",
+             "    if type(d) is not dict:",
+             f"        raise RecordError('{cname}: expected an object, got ' + type(d).__name__)",
+             "    kw = {}",
+             "    g = d.get"]
+    for i, (name, kind, sub, _) in enumerate(plan):
+        lines.append(f"    v = g({name!r}, _cls)")
+        lines.append("    if v is not _cls:")
+        bad = f"raise RecordError('{cname}.{name}: expected {{}}, got ' + type(v).__name__)"
+        if kind == _FLOAT:
+            lines.append(f"        kw[{name!r}] = _num({cname!r}, {name!r}, v)")
+        elif kind == _INT:
+            lines.append("        if type(v) is not int:")
+            lines.append("            " + bad.format("an integer"))
+            lines.append(f"        kw[{name!r}] = v")
+        elif kind == _BOOL:
+            lines.append("        if type(v) is not bool:")
+            lines.append("            " + bad.format("true/false"))
+            lines.append(f"        kw[{name!r}] = v")
+        elif kind == _STR:
+            lines.append("        if type(v) is not str:")
+            lines.append("            " + bad.format("a string"))
+            lines.append(f"        kw[{name!r}] = v")
+        elif kind == _FLOATS:
+            lines.append(f"        kw[{name!r}] = _nums({cname!r}, {name!r}, v)")
+        elif kind in (_INTS, _STRS, _RECORDS):
+            lines.append("        if type(v) is not list:")
+            lines.append("            " + bad.format("a list"))
+            if kind == _INTS:
+                lines.append("        for x in v:")
+                lines.append("            if type(x) is not int:")
+                lines.append(f"                raise RecordError('{cname}.{name}: expected a list of integers')")
+                lines.append(f"        kw[{name!r}] = list(v)")
+            elif kind == _STRS:
+                lines.append("        for x in v:")
+                lines.append("            if type(x) is not str:")
+                lines.append(f"                raise RecordError('{cname}.{name}: expected a list of strings')")
+                lines.append(f"        kw[{name!r}] = list(v)")
+            else:
+                env[f"_s{i}"] = sub
+                lines.append(f"        kw[{name!r}] = [_fd(_s{i}, x) for x in v]")
+        elif kind == _RECORD:
+            env[f"_s{i}"] = sub
+            lines.append(f"        kw[{name!r}] = _fd(_s{i}, v)")
+    lines.append("    return _cls(**kw)")
+    exec("\n".join(lines) + "\n", env)  # noqa: S102 - generated from the record's own field list
+    return env["_f"]
+
+
+def to_dict(obj: Any) -> dict:
+    """The record as plain JSON-compatible data (non-finite floats become None)."""
+    return _compiled_to_dict(type(obj))(obj)
+
+
+def from_dict(cls: type[T], d: Any) -> T:
+    """Rebuild a record from plain data; missing fields take their defaults."""
+    return _compiled_from_dict(cls)(d)
 
 
 def encode(obj: Any) -> bytes:

@@ -36,10 +36,11 @@ def camera_model_from_block(block: CameraMatrix) -> CameraModel:
 
 
 def head_angles(sensors: SensorReadings) -> tuple[float, float]:
-    """(HeadYaw, HeadPitch) from the sensor readings, by name when names are given."""
+    """(HeadYaw, HeadPitch) from the sensor readings (ordered as `spl.nao.JOINT_NAMES`, or by name
+    when the readings carry joint names)."""
     q = sensors.joint_angles
-    if sensors.joint_names:
-        names = list(sensors.joint_names)
+    names = list(getattr(sensors, "joint_names", None) or [])
+    if names:
         yaw = q[names.index("HeadYaw")] if "HeadYaw" in names else 0.0
         pitch = q[names.index("HeadPitch")] if "HeadPitch" in names else 0.0
         return float(yaw), float(pitch)

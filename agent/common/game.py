@@ -59,3 +59,11 @@ def sideline_entry_position(player: int, sign: int, field: FieldGeometry = SPL_2
     """Where a robot re-enters after a penalty: its own half at either sideline, facing the field."""
     x = -sign * field.field_length / 4.0
     return [(x, field.half_width, -math.pi / 2), (x, -field.half_width, math.pi / 2)]
+
+
+def initial_position(player: int, sign: int, field: FieldGeometry = SPL_2011) -> tuple[float, float, float]:
+    """Where `player` stands in the initial state: on the right sideline (seen from its own
+    goal) in its own half, facing into the field. Every robot knows this convention."""
+    x = -sign * (field.half_length - 600.0 * player)
+    y = -sign * field.half_width
+    return (x, y, sign * math.pi / 2)

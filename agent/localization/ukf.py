@@ -85,11 +85,9 @@ def sigma_points(means: np.ndarray, covs: np.ndarray, weights: SigmaWeights) -> 
 
 def weighted_mean(points: np.ndarray, wm: np.ndarray, angles: Sequence[int]) -> np.ndarray:
     """Mean over the sigma axis (-2) of (..., S, m) points; angle components use the circular mean."""
-    mean = np.tensordot(points, wm, axes=([-2], [0]))  # (..., m)
+    mean = wm @ points  # (..., m)
     for a in angles:
-        s = np.tensordot(np.sin(points[..., a]), wm, axes=([-1], [0]))
-        c = np.tensordot(np.cos(points[..., a]), wm, axes=([-1], [0]))
-        mean[..., a] = np.arctan2(s, c)
+        mean[..., a] = np.arctan2(np.sin(points[..., a]) @ wm, np.cos(points[..., a]) @ wm)
     return mean
 
 
@@ -167,10 +165,24 @@ def innovation(
     nu = z - zhat
     for a in meas_angles:
         nu[..., a] = wrap_angle(nu[..., a])
-    s_inv = np.linalg.inv(s)
-    m2 = np.einsum("bi,bij,bj->b", nu, s_inv, nu)
-    sign, logdet = np.linalg.slogdet(s)
     m = nu.shape[-1]
+    if m == 2:
+        # closed forms for the common 2-D measurement (much cheaper than the LAPACK calls)
+        a_, b_, c_, d_ = s[:, 0, 0], s[:, 0, 1], s[:, 1, 0], s[:, 1, 1]
+        det = a_ * d_ - b_ * c_
+        s_inv = np.empty_like(s)
+        s_inv[:, 0, 0] = d_ / det
+        s_inv[:, 0, 1] = -b_ / det
+        s_inv[:, 1, 0] = -c_ / det
+        s_inv[:, 1, 1] = a_ / det
+        n0, n1 = nu[:, 0], nu[:, 1]
+        m2 = n0 * (s_inv[:, 0, 0] * n0 + s_inv[:, 0, 1] * n1) + n1 * (s_inv[:, 1, 0] * n0 + s_inv[:, 1, 1] * n1)
+        sign = np.sign(det)
+        logdet = np.log(np.abs(det))
+    else:
+        s_inv = np.linalg.inv(s)
+        m2 = np.einsum("bi,bij,bj->b", nu, s_inv, nu)
+        sign, logdet = np.linalg.slogdet(s)
     ll = -0.5 * (m2 + logdet + m * LOG_TWO_PI)
     ll = np.where(sign > 0, ll, -np.inf)
     return Innovation(nu=nu, s=s, s_inv=s_inv, cross=cross, mahalanobis2=m2, log_likelihood=ll)

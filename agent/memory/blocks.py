@@ -40,10 +40,12 @@ class RobotIdentity:
 
 @record
 class SensorReadings:
-    """What the robot's own sensors report this tick (never its true field pose)."""
+    """What the robot's own sensors report this tick (never its true field pose).
 
-    joint_names: list[str] = records("names of the joints, in order")
-    joint_angles: list[float] = numbers(0, "rad", "measured joint angles, ordered as joint_names")
+    Joint lists are ordered as `spl.nao.JOINT_NAMES`.
+    """
+
+    joint_angles: list[float] = numbers(0, "rad", "measured joint angles, ordered as spl.nao.JOINT_NAMES")
     imu_roll: float = quantity(0.0, "rad", "torso roll from the inertial unit")
     imu_pitch: float = quantity(0.0, "rad", "torso pitch from the inertial unit")
     gyro_x: float = quantity(0.0, "rad/s", "angular rate about the torso x axis")
@@ -312,7 +314,7 @@ class MotionCommand:
     walk_vx: float = quantity(0.0, "mm/s", "forward walk speed")
     walk_vy: float = quantity(0.0, "mm/s", "sideways walk speed")
     walk_omega: float = quantity(0.0, "rad/s", "turn rate")
-    joint_targets: list[float] = numbers(0, "rad", "joint position targets, ordered as the sensed joint_names")
+    joint_targets: list[float] = numbers(0, "rad", "joint position targets, ordered as spl.nao.JOINT_NAMES (empty: hold)")
     kick_active: bool = flag(False, "a kick is being executed")
     camera: str = text("top", "camera to stream: top or bottom")
 

@@ -35,9 +35,8 @@ class LocalizationModels:
     observations_used: int = integer(0, "", "observations that updated at least one hypothesis this frame")
     observations_rejected: int = integer(0, "", "observations no hypothesis accepted this frame")
     consistency: float = quantity(1.0, "", "running fraction of landmark observations the best hypothesis accepts")
-    lost: bool = flag(False, "kidnap suspected: the belief was re-spread this frame")
+    lost: bool = flag(False, "kidnap suspected this frame: every model's pose uncertainty was widened")
     events: list[str] = records("what happened this frame: reset:initial, kick_split, seed:goal, kidnap, ...")
-    cpu_time: float = quantity(0.0, "ms", "processing time of this frame's update")
 
 
 @record
@@ -64,7 +63,6 @@ class OpponentTracks:
     created: int = integer(0, "", "tracks created this frame")
     removed: int = integer(0, "", "tracks removed this frame")
     shared_used: int = integer(0, "", "teammates' shared models used this frame")
-    cpu_time: float = quantity(0.0, "ms", "processing time of this frame's update")
 
 
 LOCALIZATION_BLOCKS: tuple[type, ...] = (LocalizationHypothesis, LocalizationModels, OpponentTrack, OpponentTracks)

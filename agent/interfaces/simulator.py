@@ -1,0 +1,217 @@
+"""The simulator interface: connects an agent's core to the field server and game controller over Zenoh.
+
+It receives the robot's sensor frame each tick (and the ground truth when a configured provider
+needs it), the game state, and writes them into memory; after the core has run, it sends the
+`MotionCommand` back. Zenoh callbacks only store bytes and wake the main loop; all decoding and
+logic happen in the main thread.
+
+Lockstep: before running tick T the interface waits for the sensor frame of T, the truth of T
+(if needed) and the game state the frame names, so every run sees the same inputs. Realtime: it
+takes the newest sensor frame and whatever game state it has; stale frames are skipped.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import zenoh
+
+from agent.memory.blocks import FrameInfo, GameState, GroundTruth, MotionCommand, RobotIdentity, SensorReadings
+from agent.runtime import AgentRuntime
+from spl.bus import FIELD_SERVER_ROLE, Keys, Waker, agent_role
+from spl.protocol import CommandFrame, SensorFrame, TruthFrame
+from spl.records import RecordError, decode, encode
+
+
+STOP_TICK = -1
+"""A sensor frame with this tick ends the match for the agent."""
+WAKE_TICK = -2
+"""A sensor frame with this tick only wakes the loop (the field server left, or nothing came)."""
+
+
+class SimulatorLink:
+    """Zenoh side of the interface (subscriptions, publications, waiting).
+
+    Sensor frames and truth frames arrive on channel receivers read by the main thread; the game
+    state and liveliness arrive on callbacks that only store and notify.
+    """
+
+    def __init__(self, session: zenoh.Session, keys: Keys, identity: RobotIdentity, want_truth: bool, frame_timeout: float = 60.0) -> None:
+        self.session = session
+        self.keys = keys
+        self.identity = identity
+        self.cv = threading.Condition()
+        self.truth: dict[int, bytes] = {}
+        self.game_states: dict[int, bytes] = {}
+        self.latest_gc_seq = -1
+        self.server_alive = False
+        self.server_seen = False
+        self.bad_messages = 0
+        team, player = identity.team, identity.player
+        self.sensor_key = keys.sensors(team, player)
+        self.sensor_sub = session.declare_subscriber(self.sensor_key, zenoh.handlers.FifoChannel(100000))
+        self.truth_sub = session.declare_subscriber(keys.truth, zenoh.handlers.FifoChannel(100000)) if want_truth else None
+        self._subs = [
+            session.declare_subscriber(keys.game_state, self._on_game_state),
+            session.liveliness().declare_subscriber(keys.alive(FIELD_SERVER_ROLE), self._on_server_alive, history=True),
+        ]
+        self.waker = Waker(session)
+        self.waker.watch(frame_timeout, self.sensor_key, encode(SensorFrame(tick=WAKE_TICK)))
+        self.command_pub = session.declare_publisher(keys.command(team, player), express=True, congestion_control=zenoh.CongestionControl.BLOCK)
+        self.token = session.liveliness().declare_token(keys.alive(agent_role(team, player)))
+
+    def _on_game_state(self, sample: zenoh.Sample) -> None:
+        data = sample.payload.to_bytes()
+        try:
+            gs = decode(GameState, data)
+        except RecordError:
+            with self.cv:
+                self.bad_messages += 1
+            return
+        with self.cv:
+            self.game_states[gs.sequence] = data
+            self.latest_gc_seq = max(self.latest_gc_seq, gs.sequence)
+            self.cv.notify_all()
+
+    def _on_server_alive(self, sample: zenoh.Sample) -> None:
+        alive = sample.kind == zenoh.SampleKind.PUT
+        with self.cv:
+            self.server_alive = alive
+            self.server_seen = self.server_seen or alive
+            self.cv.notify_all()
+        if not alive:
+            self.waker.wake(self.sensor_key, encode(SensorFrame(tick=WAKE_TICK)))
+
+    def wait(self, predicate, timeout: float) -> bool:
+        with self.cv:
+            return self.cv.wait_for(predicate, timeout)
+
+    def send(self, cmd: CommandFrame) -> None:
+        self.command_pub.put(encode(cmd))
+        self.waker.progress()
+
+    def close(self) -> None:
+        self.waker.close()
+        for s in (*self._subs, self.sensor_sub, self.truth_sub):
+            if s is None:
+                continue
+            try:
+                s.undeclare()
+            except Exception:
+                pass
+        try:
+            self.token.undeclare()
+        except Exception:
+            pass
+
+
+def _peek_tick(data: bytes) -> int:
+    """The tick of an encoded frame whose first field is `tick`, without a full decode."""
+    try:
+        return int(data[8:data.index(b",", 8)])
+    except ValueError:
+        return -1
+
+
+class SimulatorInterface:
+    """Runs an `AgentRuntime` against the simulator, one tick at a time."""
+
+    def __init__(self, runtime: AgentRuntime, link: SimulatorLink, mode: str = "lockstep", frame_timeout: float = 60.0) -> None:
+        self.runtime = runtime
+        self.link = link
+        self.mode = mode
+        self.frame_timeout = frame_timeout
+        self.game_state = GameState()
+        self.last_tick = -1
+        self.skipped_frames = 0
+
+    def _next_frame(self) -> SensorFrame | None:
+        link = self.link
+        while True:
+            data = link.sensor_sub.recv().payload.to_bytes()
+            if self.mode == "realtime":
+                # take the newest frame; a slow agent misses the ones in between
+                while True:
+                    more = link.sensor_sub.try_recv()
+                    if more is None:
+                        break
+                    self.skipped_frames += 1
+                    data = more.payload.to_bytes()
+            frame = decode(SensorFrame, data)
+            if frame.tick == STOP_TICK:
+                return None
+            if frame.tick == WAKE_TICK:
+                if link.server_seen and not link.server_alive:
+                    # a stop frame sent just before the server left may still be queued
+                    while True:
+                        more = link.sensor_sub.try_recv()
+                        if more is None:
+                            break
+                        if _peek_tick(more.payload.to_bytes()) == STOP_TICK:
+                            return None
+                    raise ConnectionError("the field server left the match")
+                raise TimeoutError(f"no sensor frame from the field server for {self.frame_timeout:.0f} s")
+            return frame
+
+    def _game_state_for(self, seq: int, tick: int) -> None:
+        link = self.link
+        if self.mode == "lockstep":
+            if not link.wait(lambda: seq in link.game_states or seq == 0, self.frame_timeout):
+                raise TimeoutError(f"game state {seq} never arrived")
+            data = link.game_states.get(seq)
+        else:
+            data = link.game_states.get(link.latest_gc_seq)
+        if data is not None:
+            gs = decode(GameState, data)
+            if gs.sequence != self.game_state.sequence or self.game_state.received_tick < 0:
+                gs.received_tick = tick
+                self.game_state = gs
+                self.runtime.memory.set(gs)
+
+    def _truth_for(self, tick: int) -> None:
+        sub = self.link.truth_sub
+        data = None
+        if self.mode == "lockstep":
+            # the truth of a tick is published before its sensor frames: it is here or on its way
+            while True:
+                sample = sub.recv()
+                raw = sample.payload.to_bytes()
+                t = _peek_tick(raw)
+                if t == tick:
+                    data = raw
+                    break
+                if t > tick:
+                    raise RuntimeError(f"ground truth for tick {tick} was skipped (got {t})")
+        else:
+            while True:
+                sample = sub.try_recv()
+                if sample is None:
+                    break
+                data = sample.payload.to_bytes()
+        if data is not None:
+            self.runtime.memory.set(decode(TruthFrame, data).truth)
+
+    def run_tick(self) -> bool:
+        """Wait for and process one tick; False when the match is over."""
+        frame = self._next_frame()
+        if frame is None:
+            return False
+        mem = self.runtime.memory
+        mem.set(FrameInfo(tick=frame.tick, sim_time=frame.sim_time, camera_frame=frame.camera_frame, camera_index=frame.camera_index))
+        mem.set(frame.sensors)
+        self._game_state_for(frame.gc_sequence, frame.tick)
+        if self.runtime.needs_truth and frame.camera_frame:
+            self._truth_for(frame.tick)
+        self.runtime.step()
+        cmd = mem.get(MotionCommand)
+        cmd.tick = frame.tick
+        self.link.send(CommandFrame(tick=frame.tick, command=cmd))
+        self.last_tick = frame.tick
+        return True
+
+    def run(self, max_wall: float | None = None) -> None:
+        start = time.monotonic()
+        while self.run_tick():
+            if max_wall is not None and time.monotonic() - start > max_wall:
+                break

@@ -1,0 +1,126 @@
+"""Percept sources that run one of the agent's perception modules inside the harness.
+
+The module gets a private `Memory` filled the way the robot's interface would fill it
+(`GroundTruth`, `RobotIdentity`, `FrameInfo`, `SensorReadings` with the head joints and the
+standing torso height, `MotionRequest` naming the active camera) and its percept blocks are
+handed to localization.
+
+* `OraclePercepts`: `agent.perception.oracle.OraclePerception`.
+* `VisionPercepts`: the real vision in the loop, render -> vision -> localization
+  (`field_server.rendering.fast`, `agent.vision.module.VisionPerception`); when those are not in
+  the build it raises `SourceUnavailable` naming what is missing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agent.localization.percepts import Percepts, RobotTruth, WorldTruth
+from agent.memory import Memory
+from agent.memory.blocks import (
+    BallPercept,
+    FieldFeaturePercept,
+    FrameInfo,
+    GoalPercept,
+    GroundTruth,
+    MotionRequest,
+    RobotIdentity,
+    RobotPercept,
+    RobotState,
+    SensorReadings,
+)
+from spl.nao import JOINT_INDEX, JOINT_NAMES, STAND_TORSO_HEIGHT
+
+
+class SourceUnavailable(RuntimeError):
+    """The requested percept source cannot run in this build."""
+
+
+class _ModulePercepts:
+    name = "module"
+
+    def __init__(self, module_cls: type, rng: np.random.Generator) -> None:
+        self.memory = Memory()
+        self.module = module_cls(self.memory, rng, None)
+        self._frame = 0
+
+    def _fill(self, world: WorldTruth, me: RobotTruth) -> None:
+        mem = self.memory
+        robots = [
+            RobotState(team=r.team, player=r.player, x=r.x, y=r.y, theta=r.theta, head_yaw=r.head_yaw, head_pitch=r.head_pitch)
+            for r in world.robots
+        ]
+        bx, by, bvx, bvy = world.ball
+        mem.set(GroundTruth(sim_time=world.time, ball_x=bx, ball_y=by, ball_vx=bvx, ball_vy=bvy, robots=robots))
+        mem.set(RobotIdentity(team=me.team, player=me.player))
+        mem.set(FrameInfo(tick=int(round(world.time * 100)), sim_time=world.time, camera_frame=True, camera_index=self._frame))
+        joints = [0.0] * len(JOINT_NAMES)
+        joints[JOINT_INDEX["HeadYaw"]] = me.head_yaw
+        joints[JOINT_INDEX["HeadPitch"]] = me.head_pitch
+        mem.set(SensorReadings(joint_angles=joints, torso_height=STAND_TORSO_HEIGHT))
+        mem.set(MotionRequest(camera=me.camera, head_yaw=me.head_yaw, head_pitch=me.head_pitch))
+        self._frame += 1
+
+    def perceive(self, world: WorldTruth, me: RobotTruth) -> Percepts:
+        self._fill(world, me)
+        self.module.update()
+        m = self.memory
+        return Percepts(ball=m.get(BallPercept), goal=m.get(GoalPercept), features=m.get(FieldFeaturePercept), robots=m.get(RobotPercept))
+
+
+class OraclePercepts(_ModulePercepts):
+    name = "oracle"
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        try:
+            from agent.perception.oracle import OraclePerception
+        except ImportError as exc:  # pragma: no cover - depends on the build
+            raise SourceUnavailable(f"oracle perception is not available: {exc}") from exc
+        super().__init__(OraclePerception, rng)
+
+
+class VisionPercepts:
+    """Render -> vision -> percepts: the fast renderer draws this robot's camera frame (with a
+    per-run camera mounting error and colour cast the robot does not know), the camera matrix
+    comes from the head angles alone, and `VisionPerception` turns the image into percepts."""
+
+    name = "vision"
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        try:
+            from agent.camera.model import camera_in_ground
+            from agent.camera.provider import camera_matrix_block
+            from agent.memory.vision_blocks import CameraImage, CameraMatrix
+            from agent.vision.module import VisionPerception
+            from field_server.rendering.fast import render_camera
+            from field_server.rendering.scene import robot_calibration, robot_lighting, scene_from_ground_truth
+        except ImportError as exc:
+            raise SourceUnavailable(f"vision in the loop needs agent.vision (VisionPerception), agent.camera and field_server.rendering: {exc}") from exc
+        self._camera_in_ground = camera_in_ground
+        self._matrix_block = camera_matrix_block
+        self._image_block = CameraImage
+        self._render = render_camera
+        self._scene = scene_from_ground_truth
+        self.rng = rng
+        self.calibration = robot_calibration(rng)
+        self.lighting = robot_lighting(rng)
+        self.memory = Memory()
+        self.module = VisionPerception(self.memory, rng, None)
+        self._frame = 0
+
+    def perceive(self, world: WorldTruth, me: RobotTruth) -> Percepts:
+        robots = [
+            RobotState(team=r.team, player=r.player, x=r.x, y=r.y, theta=r.theta, head_yaw=r.head_yaw, head_pitch=r.head_pitch)
+            for r in world.robots
+        ]
+        bx, by, bvx, bvy = world.ball
+        truth = GroundTruth(sim_time=world.time, ball_x=bx, ball_y=by, ball_vx=bvx, ball_vy=bvy, robots=robots)
+        scene = self._scene(truth, me.team, me.player, calibration=self.calibration, lighting=self.lighting)
+        yuyv, _ = self._render(scene, me.camera, self.rng)
+        model = self._camera_in_ground(me.head_yaw, me.head_pitch, me.camera, STAND_TORSO_HEIGHT)
+        mem = self.memory
+        mem.set(self._image_block(camera=me.camera, width=640, height=480, data=yuyv.tobytes(), frame_index=self._frame, sim_time=world.time))
+        mem.set(self._matrix_block(model, me.camera, me.head_yaw, me.head_pitch))
+        self._frame += 1
+        self.module.update()
+        return Percepts(ball=mem.get(BallPercept), goal=mem.get(GoalPercept), features=mem.get(FieldFeaturePercept), robots=mem.get(RobotPercept))

@@ -1,0 +1,99 @@
+"""`spl agent`: one robot's process: simulator interface + agent core + MCAP recording."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+from agent.config import PERCEPTION_PROVIDERS, WORLD_MODEL_PROVIDERS, AgentConfig
+from agent.framework.scheduler import SchedulerError
+from agent.interfaces.simulator import SimulatorInterface, SimulatorLink
+from agent.memory.blocks import RobotIdentity
+from agent.runtime import AgentRuntime
+from logs.recorder import Recorder, Shutdown, install_shutdown
+from spl import __version__
+from spl.bus import BusError, Endpoints, Keys, check_endpoint, check_match_id, open_session
+from spl.cliutil import ArgumentParser, fail
+
+
+def parser() -> argparse.ArgumentParser:
+    p = ArgumentParser(prog="spl agent", description="Run one robot's agent (connects to a field server over Zenoh).")
+    p.add_argument("--team", required=True, choices=("blue", "red"))
+    p.add_argument("--player", required=True, type=int, choices=(1, 2, 3, 4))
+    p.add_argument("--match-id", required=True)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--perception", choices=sorted(PERCEPTION_PROVIDERS), default="oracle")
+    p.add_argument("--world-model", choices=sorted(WORLD_MODEL_PROVIDERS), default="simple")
+    p.add_argument("--out", default="runs", help="folder for this match's logs (default: runs/<match-id>)")
+    p.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
+    p.add_argument("--listen", action="append", default=[], help="Zenoh endpoint to listen on (repeatable)")
+    p.add_argument("--crash-at-tick", type=int, default=-1, help="fault injection: exit abruptly at this tick")
+    p.add_argument("--frame-timeout", type=float, default=60.0, help="s to wait for a frame before giving up")
+    return p
+
+
+def command(argv: list[str]) -> int:
+    args = parser().parse_args(argv)
+    try:
+        check_match_id(args.match_id)
+        for e in args.connect + args.listen:
+            check_endpoint(e)
+    except ValueError as exc:
+        return fail("spl agent", str(exc))
+    name = f"{args.team}-{args.player}"
+    out_dir = os.path.join(args.out, args.match_id) if not os.path.basename(os.path.normpath(args.out)) == args.match_id else args.out
+    os.makedirs(out_dir, exist_ok=True)
+    identity = RobotIdentity(team=args.team, player=args.player, team_number=1 if args.team == "blue" else 2)
+    config = AgentConfig(perception=args.perception, world_model=args.world_model)
+    install_shutdown()
+    recorder = None
+    session = None
+    link = None
+    status = "finished"
+    runtime = None
+    interface = None
+    try:
+        recorder = Recorder(os.path.join(out_dir, f"{name}.mcap"), metadata={
+            "match_id": args.match_id, "seed": args.seed, "team": args.team, "player": args.player,
+            "perception": args.perception, "world_model": args.world_model, "mode": args.mode,
+            "software_version": __version__,
+        })
+        try:
+            runtime = AgentRuntime(identity, config, args.seed, recorder)
+        except (SchedulerError, ValueError) as exc:
+            return fail("spl agent", f"cannot build the module graph: {exc}")
+        recorder.add_metadata("modules", {"order": ",".join(runtime.module_names())})
+        session = open_session(Endpoints(listen=args.listen, connect=args.connect))
+        link = SimulatorLink(session, Keys(args.match_id), identity, runtime.needs_truth, args.frame_timeout)
+        interface = SimulatorInterface(runtime, link, args.mode, args.frame_timeout)
+        while interface.run_tick():
+            if args.crash_at_tick >= 0 and interface.last_tick >= args.crash_at_tick:
+                recorder.close()  # the log so far stays readable; the process then dies abruptly
+                os._exit(3)
+    except (KeyboardInterrupt, Shutdown):
+        status = "interrupted"
+    except (TimeoutError, ConnectionError) as exc:
+        print(f"spl agent {name}: {exc}", file=sys.stderr)
+        status = "timeout" if isinstance(exc, TimeoutError) else "server_left"
+    except BusError as exc:
+        return fail(f"spl agent {name}", str(exc))
+    finally:
+        if recorder is not None:
+            recorder.close()
+        if link is not None:
+            link.close()
+        if session is not None:
+            try:
+                session.close()
+            except Exception:
+                pass
+        if runtime is not None:
+            summary = {"agent": name, "frames": runtime.frames, "status": status,
+                       "skipped_frames": interface.skipped_frames if interface else 0, "time": time.time()}
+            with open(os.path.join(out_dir, f"{name}.summary.json"), "w") as fh:
+                json.dump(summary, fh)
+    return 0 if status in ("finished", "interrupted") else 1

@@ -1,0 +1,366 @@
+"""Field lines, the centre circle and line intersections (report sections 3.2.1 and 3.3).
+
+White runs that border the field (green on one side), are thin enough for a painted line at their
+distance and lie below the horizon form blobs; Algorithm 1 chains them into segments. Each segment
+is moved to the ground plane with the camera pose. A segment is a curve when the two halves of its
+ground points meet at an angle above a threshold; a curve's circle through three of its points
+(first, middle, last) is a centre-circle candidate when its radius is close to the field's. The
+candidates' points give the centre circle (fixed-radius least squares). Straight lines of the two
+scan directions that describe the same field line are merged; pairs of roughly perpendicular lines
+that meet near their ends or interiors are L, T or X intersections.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from agent.camera.model import CameraModel
+from agent.vision.blobs import Blobs, Runs, form_blobs
+from agent.vision.colortable import Colour
+from agent.vision.detections import CircleDetection, IntersectionDetection, LineDetection
+from agent.vision.segments import LineSegment, SegmentParams, find_segments
+
+
+@dataclass
+class FeatureParams:
+    line_width: float = 50.0
+    circle_radius: float = 600.0
+    circle_radius_tolerance: float = 0.25
+    """Accepted relative radius error of a three-point circle."""
+    curve_angle: float = math.radians(12.0)
+    """Angle between the halves above which a segment is a curve."""
+    corner_deviation: float = 60.0
+    """A polyline bending this far (mm) from its chord may be two lines meeting at a corner."""
+    corner_angle: float = math.radians(25.0)
+    min_curve_points: int = 6
+    min_curve_length: float = 300.0
+    max_range: float = 6000.0
+    """Ground points farther than this are dropped (mm)."""
+    thickness_factor: float = 2.5
+    thickness_slack: float = 5.0
+    merge_angle: float = math.radians(10.0)
+    merge_offset: float = 120.0
+    merge_gap: float = 400.0
+    intersection_min_angle: float = math.radians(50.0)
+    min_intersection_length: float = 250.0
+    """Lines shorter than this (mm) take no part in intersections."""
+    end_margin: float = 250.0
+    """An intersection this close to a segment's end (or beyond it) is at that end (mm)."""
+    reach: float = 300.0
+    """Largest distance from an intersection to a segment it belongs to (mm)."""
+    segment: SegmentParams = None  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        if self.segment is None:
+            self.segment = SegmentParams(min_runs=5, min_span=16.0)
+
+
+def line_runs(runs: Runs, camera: CameraModel, p: FeatureParams) -> Runs:
+    """White runs that can be painted lines: beside green, thin enough, below the horizon."""
+    white = runs.colour == Colour.WHITE
+    beside_green = (runs.prev_colour == Colour.GREEN) | (runs.next_colour == Colour.GREEN)
+    sel = runs.select(white & beside_green)
+    if len(sel) == 0:
+        return sel
+    x = sel.x.astype(float)
+    y = sel.y_centre
+    uv = np.stack([x, y], axis=1) if sel.vertical else np.stack([y, x], axis=1)
+    xy, ok = camera.image_to_plane(uv, 0.0)
+    dist = np.where(ok, np.linalg.norm(np.nan_to_num(xy) - camera.position[:2], axis=1), np.inf)
+    rng = np.sqrt(dist ** 2 + camera.position[2] ** 2)
+    expected = camera.intrinsics.fx * p.line_width / np.maximum(rng, 1.0)
+    thin = sel.length <= p.thickness_factor * expected + p.thickness_slack
+    return sel.select(ok & thin & (dist < p.max_range))
+
+
+def _angle_between(d1, d2) -> float:
+    """Angle between two directions, ignoring their sense (0..pi/2)."""
+    x1, y1 = float(d1[0]), float(d1[1])
+    x2, y2 = float(d2[0]), float(d2[1])
+    n = math.hypot(x1, y1) * math.hypot(x2, y2)
+    if n < 1e-12:
+        return 0.0
+    return math.acos(min(1.0, abs(x1 * x2 + y1 * y2) / n))
+
+
+def circle_through(p1, p2, p3) -> tuple[float, float, float] | None:
+    """Centre (x, y) and radius of the circle through three points, None when they are collinear."""
+    (x1, y1), (x2, y2), (x3, y3) = p1, p2, p3
+    d = 2.0 * (x1 * (y2 - y3) + x2 * (y3 - y1) + x3 * (y1 - y2))
+    if abs(d) < 1e-9:
+        return None
+    s1, s2, s3 = x1 * x1 + y1 * y1, x2 * x2 + y2 * y2, x3 * x3 + y3 * y3
+    ux = (s1 * (y2 - y3) + s2 * (y3 - y1) + s3 * (y1 - y2)) / d
+    uy = (s1 * (x3 - x2) + s2 * (x1 - x3) + s3 * (x2 - x1)) / d
+    return float(ux), float(uy), float(math.hypot(x1 - ux, y1 - uy))
+
+
+def fit_circle_fixed_radius(points: np.ndarray, radius: float, centre: tuple[float, float],
+                            iterations: int = 8) -> tuple[float, float, float]:
+    """Centre of a circle of known radius through points (Gauss-Newton); returns (cx, cy, rms)."""
+    c = np.array(centre, dtype=float)
+    for _ in range(iterations):
+        d = points - c
+        r = np.linalg.norm(d, axis=1)
+        r = np.maximum(r, 1e-6)
+        res = r - radius
+        jac = -d / r[:, None]
+        step, *_ = np.linalg.lstsq(jac, -res, rcond=None)
+        c = c + step
+        if np.linalg.norm(step) < 0.1:
+            break
+    res = np.linalg.norm(points - c, axis=1) - radius
+    return float(c[0]), float(c[1]), float(np.sqrt(np.mean(res ** 2)))
+
+
+def _line_fit(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """(centre, unit direction, rms perpendicular residual) of the least-squares line."""
+    centre = pts.mean(axis=0)
+    d = pts - centre
+    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
+    phi = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
+    direction = np.array([math.cos(phi), math.sin(phi)])
+    normal = np.array([-direction[1], direction[0]])
+    rms = float(np.sqrt(np.mean((d @ normal) ** 2)))
+    return centre, direction, rms
+
+
+def _circle_fit_rms(pts: np.ndarray) -> float:
+    """RMS radial residual of the algebraic (Kasa) circle fit."""
+    a = np.column_stack([pts, np.ones(len(pts))])
+    rhs = (pts ** 2).sum(axis=1)
+    sol, *_ = np.linalg.lstsq(a, rhs, rcond=None)
+    cx, cy = sol[0] / 2, sol[1] / 2
+    r2 = sol[2] + cx * cx + cy * cy
+    if r2 <= 0:
+        return math.inf
+    return float(np.sqrt(np.mean((np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - math.sqrt(r2)) ** 2)))
+
+
+def split_corners(pts: np.ndarray, p: FeatureParams, depth: int = 2) -> list[np.ndarray]:
+    """Split an ordered ground polyline at corners (two straight pieces fit better than a circle)."""
+    n = len(pts)
+    if depth == 0 or n < 8:
+        return [pts]
+    a, b = pts[0], pts[-1]
+    chord = b - a
+    L = float(np.hypot(*chord))
+    if L < 1e-6:
+        return [pts]
+    normal = np.array([-chord[1], chord[0]]) / L
+    dev = np.abs((pts - a) @ normal)
+    k = int(np.argmax(dev))
+    if dev[k] < p.corner_deviation or k < 3 or k > n - 4:
+        return [pts]
+    left, right = pts[: k + 1], pts[k:]
+    _, d1, r1 = _line_fit(left)
+    _, d2, r2 = _line_fit(right)
+    two_lines = math.sqrt((r1 * r1 * len(left) + r2 * r2 * len(right)) / (len(left) + len(right)))
+    if _angle_between(d1, d2) < p.corner_angle or two_lines >= _circle_fit_rms(pts):
+        return [pts]
+    return split_corners(left, p, depth - 1) + split_corners(right, p, depth - 1)
+
+
+def ground_pieces(seg: LineSegment, xy: np.ndarray, ok: np.ndarray, camera: CameraModel,
+                  p: FeatureParams) -> list[LineDetection]:
+    """A segment on the ground plane (its points already projected: xy, ok), split at corners,
+    each piece classified line or curve."""
+    u, v = seg.image_points()
+    cam = camera.position
+    keep = ok.copy()
+    keep[ok] = np.hypot(xy[ok, 0] - cam[0], xy[ok, 1] - cam[1]) < p.max_range
+    if keep.sum() < 2:
+        return []
+    # image order is the order along the segment (x of the blob frame)
+    order = np.argsort(u[keep] if seg.from_vertical_runs else v[keep], kind="stable")
+    pts_all = xy[keep][order]
+    uk, vk = u[keep][order], v[keep][order]
+    out = []
+    start = 0
+    for pts in split_corners(pts_all, p):
+        n = len(pts)
+        iu, iv = uk[start:start + n], vk[start:start + n]
+        start += n - 1
+        if n < 2:
+            continue
+        centre, direction, _ = _line_fit(pts)
+        t = (pts - centre) @ direction
+        length = float(t.max() - t.min())
+        half_angle = 0.0
+        kind = "line"
+        circle = None
+        if n >= p.min_curve_points and length >= p.min_curve_length:
+            mid = n // 2
+            _, d1, _ = _line_fit(pts[: mid + 1])
+            _, d2, _ = _line_fit(pts[mid:])
+            half_angle = _angle_between(d1, d2)
+            if half_angle > p.curve_angle:
+                kind = "curve"
+                circle = circle_through(pts[0], pts[mid], pts[-1])
+        dist = math.hypot(centre[0] - cam[0], centre[1] - cam[1])
+        sigma = 0.04 * dist + dist * dist / max(cam[2], 100.0) / camera.intrinsics.fx + 15.0
+        if kind == "line":
+            a = centre + direction * t.min()
+            b = centre + direction * t.max()
+        else:
+            a, b = pts[0], pts[-1]
+        out.append(LineDetection(kind=kind, x1=float(a[0]), y1=float(a[1]), x2=float(b[0]), y2=float(b[1]),
+                                 sigma=float(sigma), half_angle=half_angle, image_u=iu, image_v=iv, ground=pts,
+                                 circle=circle))
+    return out
+
+
+def _merge_lines(lines: list[LineDetection], p: FeatureParams) -> list[LineDetection]:
+    """Merge straight lines that lie on one field line (same direction, small offset, overlapping)."""
+    out: list[LineDetection] = []
+    for ln in sorted(lines, key=lambda q: -q.length):
+        for m in out:
+            dx, dy = m.x2 - m.x1, m.y2 - m.y1
+            L = math.hypot(dx, dy)
+            if L < 1e-6:
+                continue
+            ux, uy = dx / L, dy / L
+            if _angle_between((ux, uy), (ln.x2 - ln.x1, ln.y2 - ln.y1)) > p.merge_angle:
+                continue
+            off_a = -(ln.x1 - m.x1) * uy + (ln.y1 - m.y1) * ux
+            off_b = -(ln.x2 - m.x1) * uy + (ln.y2 - m.y1) * ux
+            if abs(off_a) > p.merge_offset or abs(off_b) > p.merge_offset:
+                continue
+            ta = (ln.x1 - m.x1) * ux + (ln.y1 - m.y1) * uy
+            tb = (ln.x2 - m.x1) * ux + (ln.y2 - m.y1) * uy
+            lo, hi = min(ta, tb), max(ta, tb)
+            if lo > L + p.merge_gap or hi < -p.merge_gap:
+                continue
+            t0, t1 = min(0.0, lo), max(L, hi)
+            x0, y0 = m.x1, m.y1
+            m.x1, m.y1, m.x2, m.y2 = x0 + ux * t0, y0 + uy * t0, x0 + ux * t1, y0 + uy * t1
+            m.ground = np.vstack([m.ground, ln.ground])
+            m.image_u = np.concatenate([m.image_u, ln.image_u])
+            m.image_v = np.concatenate([m.image_v, ln.image_v])
+            break
+        else:
+            out.append(ln)
+    return out
+
+
+def find_circle(curves: list[LineDetection], lines: list[LineDetection], p: FeatureParams) -> CircleDetection | None:
+    """The centre circle from curves whose three-point circle has about the right radius."""
+    cands = [c for c in curves if c.circle is not None
+             and abs(c.circle[2] - p.circle_radius) <= p.circle_radius_tolerance * p.circle_radius]
+    if not cands:
+        return None
+    pts = np.vstack([c.ground for c in cands])
+    w = np.array([len(c.ground) for c in cands], dtype=float)
+    guess = (float(np.average([c.circle[0] for c in cands], weights=w)),
+             float(np.average([c.circle[1] for c in cands], weights=w)))
+    # points of straight pieces that lie on the candidate circle belong to it too
+    for ln in lines:
+        r = np.linalg.norm(ln.ground - np.array(guess), axis=1)
+        if len(r) and np.all(np.abs(r - p.circle_radius) < 0.15 * p.circle_radius):
+            pts = np.vstack([pts, ln.ground])
+    cx, cy, rms = fit_circle_fixed_radius(pts, p.circle_radius, guess)
+    if rms > 0.12 * p.circle_radius:
+        return None
+    ang = np.arctan2(pts[:, 1] - cy, pts[:, 0] - cx)
+    ang = np.sort(ang)
+    gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * math.pi]))
+    arc = float(2 * math.pi - gaps.max()) if len(ang) > 1 else 0.0
+    dist = math.hypot(cx, cy)
+    sigma = 0.05 * dist + 40.0 + rms
+    return CircleDetection(rel_x=cx, rel_y=cy, radius=p.circle_radius, sigma=float(sigma), points=len(pts), arc=arc)
+
+
+def find_intersections(lines: list[LineDetection], circle: CircleDetection | None,
+                       p: FeatureParams) -> list[IntersectionDetection]:
+    """L, T and X intersections of roughly perpendicular lines, and X where a line crosses the circle."""
+    out = []
+    long_lines = [ln for ln in lines if ln.length >= p.min_intersection_length]
+    for i in range(len(long_lines)):
+        A = long_lines[i]
+        ax, ay, adx, ady = A.x1, A.y1, A.x2 - A.x1, A.y2 - A.y1
+        la = math.hypot(adx, ady)
+        for j in range(i + 1, len(long_lines)):
+            B = long_lines[j]
+            bx, by, bdx, bdy = B.x1, B.y1, B.x2 - B.x1, B.y2 - B.y1
+            if _angle_between((adx, ady), (bdx, bdy)) < p.intersection_min_angle:
+                continue
+            det = adx * (-bdy) - (-bdx) * ady
+            if abs(det) < 1e-9:
+                continue
+            rx, ry = bx - ax, by - ay
+            s = (rx * (-bdy) - (-bdx) * ry) / det
+            t = (adx * ry - ady * rx) / det
+            lb = math.hypot(bdx, bdy)
+            pa = (s * la, (1 - s) * la)
+            pb = (t * lb, (1 - t) * lb)
+            if min(pa) < -p.reach or min(pb) < -p.reach:
+                continue
+            at_end_a = min(pa) < p.end_margin
+            at_end_b = min(pb) < p.end_margin
+            kind = "L" if at_end_a and at_end_b else ("T" if at_end_a or at_end_b else "X")
+            px, py = ax + s * adx, ay + s * ady
+            dist = math.hypot(px, py)
+            out.append(IntersectionDetection(kind, px, py, max(A.sigma, B.sigma) * 1.5, 0.03 + 30.0 / max(dist, 100.0)))
+    if circle is not None:
+        for ln in lines:
+            dx, dy = ln.x2 - ln.x1, ln.y2 - ln.y1
+            L = math.hypot(dx, dy)
+            if L < 1e-6:
+                continue
+            ux, uy = dx / L, dy / L
+            off = -(circle.rel_x - ln.x1) * uy + (circle.rel_y - ln.y1) * ux
+            if abs(off) > 150.0:
+                continue
+            t_c = (circle.rel_x - ln.x1) * ux + (circle.rel_y - ln.y1) * uy
+            for sgn in (-1.0, 1.0):
+                t = t_c + sgn * circle.radius
+                if -p.reach < t < L + p.reach:
+                    px, py = ln.x1 + ux * t, ln.y1 + uy * t
+                    dist = math.hypot(px, py)
+                    out.append(IntersectionDetection("X", px, py, circle.sigma + ln.sigma,
+                                                     0.03 + 30.0 / max(dist, 100.0)))
+    return out
+
+
+def detect_field_features(camera: CameraModel, vertical_runs: Runs, horizontal_runs: Runs, p: FeatureParams,
+                          exclude: list[tuple[float, float, float, float]] | None = None):
+    """(lines, curves, centre circle, intersections, image segments, blobs used)."""
+    segs: list[LineSegment] = []
+    blob_sets = []
+    for runs in (vertical_runs, horizontal_runs):
+        sel = line_runs(runs, camera, p)
+        if exclude and len(sel):
+            x = sel.x.astype(float)
+            y = sel.y_centre
+            u, v = (x, y) if sel.vertical else (y, x)
+            keep = np.ones(len(sel), dtype=bool)
+            for (u0, v0, u1, v1) in exclude:
+                keep &= ~((u >= u0) & (u <= u1) & (v >= v0) & (v <= v1))
+            sel = sel.select(keep)
+        blobs = form_blobs(sel)
+        blob_sets.append(blobs)
+        if len(blobs):
+            segs.extend(find_segments(blobs, np.arange(len(blobs)), p.segment))
+    detections = []
+    if segs:
+        uv = [np.stack(s.image_points(), axis=1) for s in segs]
+        counts = np.cumsum([0] + [len(q) for q in uv])
+        xy_all, ok_all = camera.image_to_plane(np.vstack(uv), 0.0)
+        for k, s in enumerate(segs):
+            detections.extend(ground_pieces(s, xy_all[counts[k]:counts[k + 1]], ok_all[counts[k]:counts[k + 1]],
+                                            camera, p))
+    curves = [d for d in detections if d.kind == "curve"]
+    lines = _merge_lines([d for d in detections if d.kind == "line"], p)
+    circle = find_circle(curves, lines, p)
+    if circle is not None:
+        c = np.array([circle.rel_x, circle.rel_y])
+        for d in curves + lines:
+            r = np.linalg.norm(d.ground - c, axis=1)
+            if len(r) and np.median(np.abs(r - circle.radius)) < 0.15 * circle.radius:
+                d.on_centre_circle = True
+        lines = [ln for ln in lines if not ln.on_centre_circle]
+    intersections = find_intersections(lines, circle, p)
+    return lines, curves, circle, intersections, segs, blob_sets

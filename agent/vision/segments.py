@@ -1,0 +1,171 @@
+"""Line-segment formation from blobs: the report's Algorithm 1 (section 3.2.1).
+
+A short piece of a line or of a projected circle is modelled as a parabola y = a x^2 + b x + c in
+blob coordinates. A segment starts from one blob, with a, b, c from the blob's end point, end slope
+and rate of change of slope (y'' = 2a, b = y' - 2 a x, c = y - a x^2 - b x). Blobs further along
+x whose start point lies on the predicted curve extend it; the parameters are then recomputed from
+the added blob and the search recurses. Backtracking explores the alternatives; the best chain
+(most runs covered) found below each node is kept. The best segment at the root is accepted when
+it passes the threshold, and its blobs leave the pool.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from agent.vision.blobs import Blobs
+
+
+@dataclass
+class Parabola:
+    a: float
+    b: float
+    c: float
+
+    def at(self, x: float) -> float:
+        return (self.a * x + self.b) * x + self.c
+
+    def slope(self, x: float) -> float:
+        return 2.0 * self.a * x + self.b
+
+    @classmethod
+    def through(cls, x: float, y: float, slope: float, rate: float) -> Parabola:
+        """The parabola through (x, y) with slope y' and second derivative y'' there (Eqn. 3)."""
+        a = rate / 2.0
+        b = slope - 2.0 * a * x
+        c = y - a * x * x - b * x
+        return cls(a, b, c)
+
+
+@dataclass
+class LineSegment:
+    """A chain of blobs along one parabola."""
+
+    blobs: list[int]
+    curve: Parabola
+    runs: int
+    """Runs covered by the chain (its support)."""
+    x_start: float
+    x_end: float
+    colour: int = 0
+    from_vertical_runs: bool = True
+    points_x: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    points_y: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def image_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """Run centres of the segment as image (u, v)."""
+        if self.from_vertical_runs:
+            return self.points_x, self.points_y
+        return self.points_y, self.points_x
+
+
+@dataclass
+class SegmentParams:
+    max_gap: float = 40.0
+    """Largest x gap (px) between the end of a segment and the start of a blob that extends it."""
+    tolerance: float = 3.0
+    """Allowed distance (px) between a blob's start and the prediction, plus a share of the gap."""
+    gap_tolerance: float = 0.08
+    """Extra tolerance per px of gap."""
+    slope_tolerance: float = 0.6
+    """Allowed difference between the predicted slope and a long blob's start slope."""
+    min_runs: int = 4
+    """Threshold: runs a segment needs to be accepted."""
+    min_span: float = 12.0
+    """Threshold: x extent (px) a segment needs to be accepted."""
+    max_nodes: int = 200
+    """Recursion budget per root blob."""
+    max_rate: float = 0.05
+    """Largest |y''| (1/px) taken from a blob; larger estimates are noise."""
+
+
+def _curve_from_blob(x: float, y: float, slope: float, rate: float, n_runs: int, fallback: Parabola | None,
+                     p: SegmentParams) -> Parabola:
+    if fallback is not None:
+        slope = slope if n_runs >= 3 else fallback.slope(x)
+        rate = rate if n_runs >= 5 else 2.0 * fallback.a
+    rate = max(-p.max_rate, min(p.max_rate, rate))
+    return Parabola.through(x, y, slope, rate)
+
+
+def find_segments(blobs: Blobs, indices: list[int] | np.ndarray, params: SegmentParams | None = None) -> list[LineSegment]:
+    """Algorithm 1 over the blobs `indices` (one colour); returns the accepted segments."""
+    p = params or SegmentParams()
+    idx = sorted((int(i) for i in indices), key=lambda i: (float(blobs.xs[i]), float(blobs.ys[i])))
+    if not idx:
+        return []
+    xs = blobs.xs.tolist()
+    ys = blobs.ys.tolist()
+    xe = blobs.xe.tolist()
+    ye = blobs.ye.tolist()
+    s_start = blobs.slope_start.tolist()
+    s_end = blobs.slope_end.tolist()
+    rate = blobs.slope_rate.tolist()
+    n_runs = blobs.n_runs.tolist()
+    removed: set[int] = set()
+    order = {b: k for k, b in enumerate(idx)}
+    segments: list[LineSegment] = []
+
+    def matches(curve: Parabola, end_x: float, j: int) -> bool:
+        gap = xs[j] - end_x
+        if gap <= 0 or gap > p.max_gap:
+            return False
+        if abs(curve.at(xs[j]) - ys[j]) > p.tolerance + p.gap_tolerance * gap:
+            return False
+        if n_runs[j] >= 3 and abs(curve.slope(xs[j]) - s_start[j]) > p.slope_tolerance:
+            return False
+        return True
+
+    for root in idx:
+        if root in removed:
+            continue
+        budget = [p.max_nodes]
+
+        def recurse(chain: tuple[int, ...], curve: Parabola, support: int) -> tuple[tuple[int, ...], Parabola, int]:
+            best = (chain, curve, support)
+            last = chain[-1]
+            end_x = xe[last]
+            for k in range(order[last] + 1, len(idx)):
+                j = idx[k]
+                if xs[j] - end_x > p.max_gap:
+                    break
+                if j in removed or budget[0] <= 0:
+                    continue
+                if not matches(curve, end_x, j):
+                    continue
+                budget[0] -= 1
+                new_curve = _curve_from_blob(xe[j], ye[j], s_end[j], rate[j], n_runs[j], curve, p)
+                cand = recurse(chain + (j,), new_curve, support + n_runs[j])
+                if cand[2] > best[2]:
+                    best = cand
+            return best
+
+        init = _curve_from_blob(xe[root], ye[root], s_end[root], rate[root], n_runs[root], None, p)
+        chain, curve, support = recurse((root,), init, n_runs[root])
+        span = xe[chain[-1]] - xs[chain[0]]
+        if support >= p.min_runs and span >= p.min_span:
+            removed.update(chain)
+            px, py = [], []
+            for b in chain:
+                bx, by = blobs.points(b)
+                px.append(bx)
+                py.append(by)
+            segments.append(LineSegment(
+                blobs=list(chain), curve=curve, runs=support, x_start=xs[chain[0]], x_end=xe[chain[-1]],
+                colour=int(blobs.colour[chain[0]]), from_vertical_runs=blobs.from_vertical_runs,
+                points_x=np.concatenate(px), points_y=np.concatenate(py),
+            ))
+    return segments
+
+
+def fit_parabola(x: np.ndarray, y: np.ndarray) -> Parabola:
+    """Least-squares parabola through points (for reporting a segment's final curve)."""
+    if len(x) >= 3 and np.ptp(x) > 0:
+        a, b, c = np.polyfit(x, y, 2)
+        return Parabola(float(a), float(b), float(c))
+    if len(x) >= 2 and np.ptp(x) > 0:
+        b, c = np.polyfit(x, y, 1)
+        return Parabola(0.0, float(b), float(c))
+    return Parabola(0.0, 0.0, float(np.mean(y)) if len(y) else 0.0)

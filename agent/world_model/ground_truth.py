@@ -1,0 +1,34 @@
+"""Ground-truth world model: the true poses of the robot, the ball and the opponents.
+
+The report's behaviour simulation fills the world model with the truth; this provider does the
+same by configuration (`--world-model ground_truth`), for fast strategy games and as a baseline.
+"""
+
+from __future__ import annotations
+
+import math
+
+from agent.framework.module import COGNITION, Module
+from agent.memory.blocks import BallModel, GroundTruth, OpponentModel, RobotIdentity, RobotPose, TrackedRobot
+
+
+class GroundTruthWorldModel(Module):
+    requires = (GroundTruth, RobotIdentity)
+    provides = (RobotPose, BallModel, OpponentModel)
+    thread = COGNITION
+
+    def update(self) -> None:
+        truth = self.memory.get(GroundTruth)
+        ident = self.memory.get(RobotIdentity)
+        me = next((r for r in truth.robots if r.team == ident.team and r.player == ident.player), None)
+        if me is None:
+            return
+        self.memory.set(RobotPose(x=me.x, y=me.y, theta=me.theta, covariance=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 1e-6], valid=True, models=1))
+        c, s = math.cos(-me.theta), math.sin(-me.theta)
+        dx, dy = truth.ball_x - me.x, truth.ball_y - me.y
+        self.memory.set(BallModel(x=truth.ball_x, y=truth.ball_y, vx=truth.ball_vx, vy=truth.ball_vy,
+                                  rel_x=c * dx - s * dy, rel_y=s * dx + c * dy, covariance=[1.0, 0, 0, 1.0], age=0.0, valid=True))
+        self.memory.set(OpponentModel(opponents=[
+            TrackedRobot(x=r.x, y=r.y, covariance=[1.0, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 1.0])
+            for r in truth.robots if r.team != ident.team and r.active and not r.penalized
+        ]))

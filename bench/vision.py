@@ -1,0 +1,145 @@
+"""`spl bench vision`: the report's Table 1 as ratios on this machine, pipeline and renderer cost.
+
+* Table 1: segmenting one whole 640 x 480 frame with (a) a YUV-ordered table and one read per
+  channel, (b) the VUY-ordered table and one read per channel, (c) the VUY table and one 32-bit read
+  per pixel pair. Medians over repeated runs, in ms, and the ratios to (a) next to the report's
+  (138.6 -> 112.9 -> 96.0 ms on the NAO's Geode, ratios 1 : 0.814 : 0.693). Run for the shipped
+  64^3 table and for a 128^3 table (2 MB, beyond the caches) to show the cache effect.
+* Vision pipeline: median wall and CPU time per frame over seeded rendered scenes.
+* Fast renderer: median wall and CPU time per frame (with and without the label map).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+REPORT_MS = {"naive": 138.616, "vuy": 112.867, "vuy_paired": 96.023}
+
+
+def _median_ms(fn, repeats: int) -> tuple[float, float]:
+    wall, cpu = [], []
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.thread_time()
+        fn()
+        wall.append((time.perf_counter() - t0) * 1000.0)
+        cpu.append((time.thread_time() - c0) * 1000.0)
+    return float(np.median(wall)), float(np.median(cpu))
+
+
+def _table1(frames: list[np.ndarray], bits: int, repeats: int, table_vuy: np.ndarray | None) -> dict:
+    """Whole-frame segmentation timings for a table of 2^bits entries per channel."""
+    size = 1 << bits
+    shift = 8 - bits
+    if table_vuy is None:
+        gen = np.random.default_rng(0)
+        table_vuy = gen.integers(0, 8, (size, size, size), dtype=np.uint8)
+    vuy = np.ascontiguousarray(table_vuy).reshape(-1)
+    yuv = np.ascontiguousarray(table_vuy.transpose(2, 1, 0)).reshape(-1)
+    mask = size - 1
+
+    def naive(frame):
+        y0 = frame[:, 0::4].astype(np.uint32)
+        u = frame[:, 1::4].astype(np.uint32)
+        y1 = frame[:, 2::4].astype(np.uint32)
+        v = frame[:, 3::4].astype(np.uint32)
+        idx = np.empty(y0.shape + (2,), dtype=np.uint32)
+        idx[..., 0] = ((y0 >> shift) << (2 * bits)) | ((u >> shift) << bits) | (v >> shift)
+        idx[..., 1] = ((y1 >> shift) << (2 * bits)) | ((u >> shift) << bits) | (v >> shift)
+        return yuv[idx]
+
+    def vuy_reads(frame):
+        y0 = frame[:, 0::4].astype(np.uint32)
+        u = frame[:, 1::4].astype(np.uint32)
+        y1 = frame[:, 2::4].astype(np.uint32)
+        v = frame[:, 3::4].astype(np.uint32)
+        idx = np.empty(y0.shape + (2,), dtype=np.uint32)
+        idx[..., 0] = ((v >> shift) << (2 * bits)) | ((u >> shift) << bits) | (y0 >> shift)
+        idx[..., 1] = ((v >> shift) << (2 * bits)) | ((u >> shift) << bits) | (y1 >> shift)
+        return vuy[idx]
+
+    def paired(frame):
+        w = frame.view("<u4")
+        base = ((w >> (24 + shift)) << (2 * bits)) | (((w >> (8 + shift)) & mask) << bits)
+        idx = np.empty(w.shape + (2,), dtype=np.uint32)
+        np.bitwise_or(base, (w >> shift) & mask, out=idx[..., 0])
+        np.bitwise_or(base, (w >> (16 + shift)) & mask, out=idx[..., 1])
+        return vuy[idx]
+
+    out = {}
+    for name, fn in (("naive", naive), ("vuy", vuy_reads), ("vuy_paired", paired)):
+        k = [0]
+
+        def step(fn=fn):
+            fn(frames[k[0] % len(frames)])
+            k[0] += 1
+
+        step()
+        wall, cpu = _median_ms(step, repeats)
+        out[name] = {"wall_ms": round(wall, 3), "cpu_ms": round(cpu, 3)}
+    assert np.array_equal(naive(frames[0]), paired(frames[0])) and np.array_equal(vuy_reads(frames[0]), paired(frames[0]))
+    base = out["naive"]["cpu_ms"]
+    for name in out:
+        out[name]["ratio"] = round(out[name]["cpu_ms"] / base, 3) if base > 0 else None
+        out[name]["report_ms"] = REPORT_MS[name]
+        out[name]["report_ratio"] = round(REPORT_MS[name] / REPORT_MS["naive"], 3)
+    return out
+
+
+def run(argv: list[str]) -> dict:
+    ap = argparse.ArgumentParser(prog="spl bench vision")
+    ap.add_argument("--frames", type=int, default=40, help="rendered scenes (default 40)")
+    ap.add_argument("--repeats", type=int, default=60, help="repetitions per timing (default 60)")
+    ap.add_argument("--seed", type=int, default=7)
+    args = ap.parse_args(argv)
+
+    from agent.camera.model import camera_in_ground
+    from agent.vision.colortable import ColourTable
+    from agent.vision.pipeline import VisionPipeline
+    from field_server.rendering.fast import FastRenderer
+    from field_server.rendering.scenarios import random_scene
+
+    rng = np.random.default_rng(args.seed)
+    renderer = FastRenderer()
+    table = ColourTable.load()
+    pipeline = VisionPipeline(table)
+    scenes = [random_scene(rng) for _ in range(max(1, args.frames))]
+    frames, cams = [], []
+    render_wall, render_cpu, render_lab_wall = [], [], []
+    for scene, camera in scenes:
+        t0, c0 = time.perf_counter(), time.thread_time()
+        yuyv, _ = renderer.render(scene, camera, rng, labels=False)
+        render_wall.append((time.perf_counter() - t0) * 1000.0)
+        render_cpu.append((time.thread_time() - c0) * 1000.0)
+        t0 = time.perf_counter()
+        renderer.render(scene, camera, rng, labels=True)
+        render_lab_wall.append((time.perf_counter() - t0) * 1000.0)
+        frames.append(np.ascontiguousarray(yuyv.reshape(480, 1280)))
+        v = scene.robots[scene.viewer]
+        cams.append(camera_in_ground(v.head_yaw, v.head_pitch, camera, v.torso_height))
+
+    pipe_wall, pipe_cpu = [], []
+    for frame, cam in zip(frames, cams):
+        pipeline.process(frame, cam)
+    for _ in range(max(1, args.repeats // 20)):
+        for frame, cam in zip(frames, cams):
+            t0, c0 = time.perf_counter(), time.thread_time()
+            pipeline.process(frame, cam)
+            pipe_wall.append((time.perf_counter() - t0) * 1000.0)
+            pipe_cpu.append((time.thread_time() - c0) * 1000.0)
+
+    big = np.random.default_rng(1).integers(0, 8, (128, 128, 128), dtype=np.uint8)
+    return {
+        "table1_64": _table1(frames, 6, args.repeats, table.vuy),
+        "table1_128": _table1(frames, 7, args.repeats, big),
+        "pipeline_ms": {"median_wall": round(float(np.median(pipe_wall)), 3),
+                        "median_cpu": round(float(np.median(pipe_cpu)), 3),
+                        "p90_cpu": round(float(np.percentile(pipe_cpu, 90)), 3), "frames": len(pipe_wall)},
+        "fast_renderer_ms": {"median_wall": round(float(np.median(render_wall)), 3),
+                             "median_cpu": round(float(np.median(render_cpu)), 3),
+                             "median_wall_with_labels": round(float(np.median(render_lab_wall)), 3),
+                             "frames": len(render_wall)},
+        "note": "ratios use CPU time (thread_time); the machine is shared, wall times vary run to run",
+    }

@@ -1,0 +1,82 @@
+"""`spl field-server`: the PyBullet field server as a process on the bus."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from field_server.server import FieldServer, ParticipantMissing, ServerConfig
+from logs.recorder import Recorder, Shutdown, install_shutdown
+from spl import __version__
+from spl.bus import BusError, Endpoints, check_endpoint, check_match_id, open_session
+from spl.cliutil import ArgumentParser, fail, write_json_atomic
+
+ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
+
+
+def parser() -> argparse.ArgumentParser:
+    p = ArgumentParser(prog="spl field-server", description="Run the simulated field (PyBullet) and own simulated time.")
+    p.add_argument("--match-id", required=True)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--agents", default=",".join(ALL_AGENTS), help="comma-separated robots taking part, e.g. blue-1,red-1")
+    p.add_argument("--out", default="runs")
+    p.add_argument("--connect", action="append", default=[])
+    p.add_argument("--listen", action="append", default=[])
+    p.add_argument("--start-timeout", type=float, default=60.0)
+    p.add_argument("--command-timeout", type=float, default=30.0)
+    return p
+
+
+def command(argv: list[str]) -> int:
+    args = parser().parse_args(argv)
+    try:
+        check_match_id(args.match_id)
+        for e in args.connect + args.listen:
+            check_endpoint(e)
+        agents = [a.strip() for a in args.agents.split(",") if a.strip()]
+        bad = [a for a in agents if a not in ALL_AGENTS]
+        if bad or not agents:
+            raise ValueError(f"unknown robot {bad[0]!r} in --agents (use blue-1..blue-4, red-1..red-4)" if bad else "--agents is empty")
+    except ValueError as exc:
+        return fail("spl field-server", str(exc))
+    out_dir = os.path.join(args.out, args.match_id) if os.path.basename(os.path.normpath(args.out)) != args.match_id else args.out
+    os.makedirs(out_dir, exist_ok=True)
+    install_shutdown()
+    config = ServerConfig(match_id=args.match_id, seed=args.seed, mode=args.mode, agents=agents,
+                          start_timeout=args.start_timeout, command_timeout=args.command_timeout, out_dir=out_dir)
+    recorder = Recorder(os.path.join(out_dir, "field.mcap"), metadata={
+        "match_id": args.match_id, "seed": args.seed, "mode": args.mode, "agents": ",".join(agents), "software_version": __version__})
+    server = None
+    session = None
+    status = "finished"
+    error = ""
+    try:
+        session = open_session(Endpoints(listen=args.listen, connect=args.connect))
+        server = FieldServer(session, config, recorder)
+        server.run()
+    except (KeyboardInterrupt, Shutdown):
+        status = "interrupted"
+    except ParticipantMissing as exc:
+        status, error = "participant_missing", str(exc)
+        print(f"spl field-server: error: {exc}", file=sys.stderr)
+    except BusError as exc:
+        status, error = "bus_error", str(exc)
+        print(f"spl field-server: error: {exc}", file=sys.stderr)
+    finally:
+        summary = server.summary() if server is not None else {}
+        if server is not None:
+            try:
+                server.stop_everyone()
+            except Exception:
+                pass
+            server.close()
+        recorder.close()
+        if session is not None:
+            try:
+                session.close()
+            except Exception:
+                pass
+        write_json_atomic(os.path.join(out_dir, "field.summary.json"), {"status": status, "error": error, **summary})
+    return 0 if status in ("finished", "interrupted") else 1

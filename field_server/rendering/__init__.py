@@ -1,0 +1,1 @@
+"""Camera rendering of the simulated field: scene description, fast and reference renderers."""

@@ -1,0 +1,380 @@
+"""The fast projective renderer: a NAO camera frame from a `Scene` with OpenCV and numpy.
+
+Painter's algorithm over primitives that are culled to the view first: the room (walls, floor),
+the carpet and its markings projected through the camera (polygons clipped at the near plane), then
+goals, ball and robots far to near (objects, then their parts, sorted by depth). The ball is ray-cast
+per pixel inside its bounding box (exact silhouette, Lambert shading). Materials take the camera's
+brightness and colour cast; motion blur follows the camera's angular rate; the frame is converted
+to YUYV and gets seeded sensor noise on every byte. An optional label map records which `Label`
+each pixel shows.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from agent.camera.model import NAO_INTRINSICS, CameraModel, Intrinsics
+from field_server.rendering.geometry import (
+    BASE_COLOURS_BGR,
+    Cylinder,
+    Label,
+    carpet_quad,
+    field_markings,
+    floor_quad,
+    goal_primitives,
+    robot_parts,
+)
+from field_server.rendering.geometry import wall_quads
+from field_server.rendering.scene import Scene
+from spl.field import SPL_2011, FieldGeometry
+
+NEAR = 20.0  # mm, near clipping plane
+SHIFT = 4  # sub-pixel bits for OpenCV polygon drawing
+SCALE = float(1 << SHIFT)
+FRAME_BYTES = 640 * 480 * 2
+
+_BOX_FACES = np.array([
+    [1, 3, 7, 5],  # +x
+    [0, 4, 6, 2],  # -x
+    [2, 6, 7, 3],  # +y
+    [0, 1, 5, 4],  # -y
+    [4, 5, 7, 6],  # +z
+    [0, 2, 3, 1],  # -z
+])
+_BOX_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+_FACE_AXES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)
+_CIRCLE = np.stack([np.cos(np.linspace(0, 2 * math.pi, 16, endpoint=False)),
+                    np.sin(np.linspace(0, 2 * math.pi, 16, endpoint=False))], axis=1)
+
+
+def yuyv_to_bgr(yuyv: np.ndarray | bytes, width: int = 640, height: int = 480) -> np.ndarray:
+    """A YUYV frame (bytes or (H, W, 2) / (H, 2W) uint8) as a BGR image."""
+    a = np.frombuffer(yuyv, dtype=np.uint8) if isinstance(yuyv, (bytes, bytearray, memoryview)) else np.asarray(yuyv)
+    return cv2.cvtColor(a.reshape(height, width, 2), cv2.COLOR_YUV2BGR_YUYV)
+
+
+def bgr_to_yuyv(bgr: np.ndarray) -> np.ndarray:
+    """A BGR image as a YUYV frame ((H, W, 2) uint8)."""
+    return cv2.cvtColor(np.ascontiguousarray(bgr), cv2.COLOR_BGR2YUV_YUYV)
+
+
+def _clip_near(poly: np.ndarray, near: float) -> np.ndarray:
+    """Clip a convex polygon (N, 3) in OpenCV camera coordinates against z >= near."""
+    out = []
+    n = len(poly)
+    for i in range(n):
+        a, b = poly[i], poly[(i + 1) % n]
+        ina, inb = a[2] >= near, b[2] >= near
+        if ina:
+            out.append(a)
+        if ina != inb:
+            t = (near - a[2]) / (b[2] - a[2])
+            out.append(a + t * (b - a))
+    return np.array(out) if out else np.empty((0, 3))
+
+
+class FastRenderer:
+    """Renders scenes on one field; reusable across frames and robots, one instance per thread."""
+
+    def __init__(self, field: FieldGeometry = SPL_2011, intrinsics: Intrinsics = NAO_INTRINSICS,
+                 noise_seed: int = 20110):
+        self.field = field
+        self.noise_seed = noise_seed
+        self._pools: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.k = intrinsics
+        self.width, self.height = intrinsics.width, intrinsics.height
+        self._walls = np.stack([q.points for q in wall_quads(field)])
+        self._floor = floor_quad(field).points[None]
+        self._carpet = carpet_quad(field).points
+        marks = field_markings(field)
+        # circle pieces share edges only and fill in one call; strips overlap and fill one by one
+        n_circle = sum(1 for m in marks if np.allclose(np.linalg.norm(m.points[:, :2], axis=1).max(),
+                                                        field.centre_circle_radius + field.line_width / 2))
+        self._circle = np.stack([m.points for m in marks[len(field.lines):len(field.lines) + n_circle]])
+        self._strips = np.stack([m.points for m in marks[:len(field.lines)] + marks[len(field.lines) + n_circle:]])
+        self._goals = goal_primitives(field)
+        self._goal_centres = [np.mean([c.centre for c in parts], axis=0) for _, parts in self._goals]
+
+    def _noise_pool(self, bits: int) -> tuple[np.ndarray, np.ndarray]:
+        """Uniform noise bytes in [0, 2^bits) (two independent pools); each frame adds one window of
+        the first and subtracts one of the second at offsets drawn from the frame's generator."""
+        pool = self._pools.get(bits)
+        if pool is None:
+            gen = np.random.default_rng(self.noise_seed + bits)
+            size = self.width * self.height * 2 + (1 << 18)
+            raw = np.frombuffer(gen.bytes(2 * size), dtype=np.uint8)
+            pool = self._pools[bits] = (raw[:size] & ((1 << bits) - 1), raw[size:] & ((1 << bits) - 1))
+        return pool
+
+    # ---------------------------------------------------------------------------- helpers ---
+    def _palette(self, scene: Scene) -> dict[int, np.ndarray]:
+        gain = np.array(scene.lighting.cast, dtype=float) * scene.lighting.brightness
+        return {lab: np.clip(np.array(c, dtype=float) * gain, 0, 255) for lab, c in BASE_COLOURS_BGR.items()}
+
+    def _to_cv(self, pts: np.ndarray) -> np.ndarray:
+        return (pts - self._t) @ self._rcv.T
+
+    def _pix(self, cv_pts: np.ndarray) -> np.ndarray:
+        """OpenCV camera points (N, 3) with z > 0 to fixed-point pixel coordinates (N, 2) int32."""
+        z = cv_pts[:, 2]
+        u = (self.k.fx * cv_pts[:, 0] / z + self.k.cx) * SCALE
+        v = (self.k.fy * cv_pts[:, 1] / z + self.k.cy) * SCALE
+        return np.stack([np.clip(u, -2e8, 2e8), np.clip(v, -2e8, 2e8)], axis=1).round().astype(np.int32)
+
+    def _project_polys(self, polys: np.ndarray) -> list[np.ndarray]:
+        """World polygons (P, N, 3) -> fixed-point image polygons, culled and near-clipped."""
+        cv_pts = self._to_cv(polys.reshape(-1, 3)).reshape(polys.shape)
+        z = cv_pts[..., 2]
+        out = []
+        front = z >= NEAR
+        all_front = front.all(axis=1)
+        any_front = front.any(axis=1)
+        if all_front.any():
+            sel = cv_pts[all_front]
+            zz = sel[..., 2]
+            u = self.k.fx * sel[..., 0] / zz + self.k.cx
+            v = self.k.fy * sel[..., 1] / zz + self.k.cy
+            visible = ~((u.max(axis=1) < -1) | (u.min(axis=1) > self.width) |
+                        (v.max(axis=1) < -1) | (v.min(axis=1) > self.height))
+            if visible.any():
+                fx = np.round(np.stack([u[visible], v[visible]], axis=2) * SCALE).astype(np.int32)
+                out.extend(list(fx))
+        for i in np.nonzero(any_front & ~all_front)[0]:
+            clipped = _clip_near(cv_pts[i], NEAR)
+            if len(clipped) >= 3:
+                out.append(self._pix(clipped))
+        return out
+
+    def _fill(self, polys: list[np.ndarray], colour, label: int) -> None:
+        if not polys:
+            return
+        cv2.fillPoly(self._img, polys, tuple(float(c) for c in colour), cv2.LINE_8, SHIFT)
+        if self._lab is not None:
+            cv2.fillPoly(self._lab, polys, int(label), cv2.LINE_8, SHIFT)
+
+    def _fill_convex(self, poly: np.ndarray, colour, label: int) -> None:
+        cv2.fillConvexPoly(self._img, poly, tuple(float(c) for c in colour), cv2.LINE_8, SHIFT)
+        if self._lab is not None:
+            cv2.fillConvexPoly(self._lab, poly, int(label), cv2.LINE_8, SHIFT)
+
+    def _shade(self, normal: np.ndarray, ambient: float = 0.62) -> float:
+        return ambient + (1.0 - ambient) * max(0.0, float(normal @ self._light))
+
+    def _sphere_visible(self, centre: np.ndarray, radius: float) -> bool:
+        c = self._to_cv(centre[None])[0]
+        if c[2] < -radius:
+            return False
+        if c[2] <= radius + NEAR:
+            return True
+        rad = self.k.fx * radius / (c[2] - radius)
+        u = self.k.fx * c[0] / c[2] + self.k.cx
+        v = self.k.fy * c[1] / c[2] + self.k.cy
+        return -rad <= u <= self.width + rad and -rad <= v <= self.height + rad
+
+    # --------------------------------------------------------------------------- objects ---
+    def _draw_cylinder(self, c: Cylinder, pal) -> None:
+        axis = c.rotation[:, 2]
+        ring = (_CIRCLE[:, :1] * c.rotation[:, 0] + _CIRCLE[:, 1:] * c.rotation[:, 1]) * c.radius
+        pts = np.vstack([c.centre + axis * c.half_length + ring, c.centre - axis * c.half_length + ring])
+        cv_p = self._to_cv(pts)
+        if (cv_p[:, 2] < NEAR).any():
+            cv_p = cv_p[cv_p[:, 2] >= NEAR]
+            if len(cv_p) < 3:
+                return
+        hull = cv2.convexHull(self._pix(cv_p))
+        to_cam = self._cam_pos - c.centre
+        side = to_cam - axis * (to_cam @ axis)
+        n = np.linalg.norm(side)
+        shade = self._shade(side / n, 0.82) if n > 1e-6 else 0.9
+        self._fill_convex(hull, pal[c.label] * shade, c.label)
+
+    def _draw_ball(self, scene: Scene, pal) -> None:
+        r = scene.field.ball_radius
+        centre = np.array([scene.ball_x, scene.ball_y, r])
+        c = self._to_cv(centre[None])[0]
+        d2 = c @ c
+        if c[2] <= r + NEAR or d2 <= r * r:
+            return
+        # bounding box of the silhouette from the tangent cone
+        u0 = self.k.fx * c[0] / c[2] + self.k.cx
+        v0 = self.k.fy * c[1] / c[2] + self.k.cy
+        rad = self.k.fx * r / math.sqrt(d2 - r * r) * (math.sqrt(d2) / c[2]) ** 2 + 2
+        x0, x1 = max(0, int(u0 - rad)), min(self.width, int(u0 + rad) + 2)
+        y0, y1 = max(0, int(v0 - rad)), min(self.height, int(v0 + rad) + 2)
+        if x0 >= x1 or y0 >= y1:
+            return
+        us = (np.arange(x0, x1, dtype=np.float32) - self.k.cx) / self.k.fx
+        vs = (np.arange(y0, y1, dtype=np.float32) - self.k.cy) / self.k.fy
+        dx, dy = np.meshgrid(us, vs)
+        dd = dx * dx + dy * dy + 1.0
+        dc = dx * c[0] + dy * c[1] + c[2]
+        disc = dc * dc - dd * (d2 - r * r)
+        hit = disc >= 0
+        if not hit.any():
+            return
+        t = (dc - np.sqrt(np.maximum(disc, 0))) / dd
+        nx = (t * dx - c[0]) / r
+        ny = (t * dy - c[1]) / r
+        nz = (t - c[2]) / r
+        lam = np.maximum(0.0, nx * self._light_cv[0] + ny * self._light_cv[1] + nz * self._light_cv[2])
+        shade = (0.45 + 0.6 * lam)[..., None]
+        colour = np.clip(pal[Label.BALL][None, None, :] * shade, 0, 255).astype(np.uint8)
+        roi = self._img[y0:y1, x0:x1]
+        roi[hit] = colour[hit]
+        if self._lab is not None:
+            self._lab[y0:y1, x0:x1][hit] = Label.BALL
+
+    # ---------------------------------------------------------------------------- render ---
+    def render(
+        self,
+        scene: Scene,
+        camera: str = "top",
+        rng: np.random.Generator | None = None,
+        labels: bool = False,
+        camera_model: CameraModel | None = None,
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The YUYV frame ((480, 640, 2) uint8; `.tobytes()` is the NAO's 614 400-byte layout) and,
+        when asked, the label map ((480, 640) uint8 of `Label`). `rng` draws the sensor noise
+        (no noise without it)."""
+        cam = camera_model or scene.camera(camera)
+        self._rcv = cam.world_to_cv
+        self._t = cam.position
+        self._cam_pos = cam.position
+        light = np.array(scene.lighting.light_direction, dtype=float)
+        self._light = light / np.linalg.norm(light)
+        self._light_cv = self._rcv @ self._light
+        pal = self._palette(scene)
+        h, w = self.height, self.width
+        self._img = np.empty((h, w, 3), np.uint8)
+        cv2.rectangle(self._img, (0, 0), (w, h), pal[Label.SURROUNDINGS].tolist(), -1)
+        self._lab = np.zeros((h, w), np.uint8) if labels else None
+
+        self._fill(self._project_polys(self._walls), pal[Label.WALL], Label.WALL)
+        self._fill(self._project_polys(self._floor), pal[Label.FLOOR], Label.FLOOR)
+        self._fill(self._project_polys(self._carpet[None]), pal[Label.CARPET], Label.CARPET)
+        self._fill(self._project_polys(self._circle), pal[Label.LINE], Label.LINE)
+        for poly in self._project_polys(self._strips):
+            self._fill_convex(poly, pal[Label.LINE], Label.LINE)
+
+        objects: list[tuple[float, str, object]] = []
+        for (colour, parts), centre in zip(self._goals, self._goal_centres):
+            if not self._sphere_visible(centre, scene.field.goal_width / 2.0 + 150.0):
+                continue
+            for p in parts:
+                objects.append((float(np.linalg.norm(p.centre - cam.position)), "cylinder", p))
+        if scene.ball_visible:
+            ball = np.array([scene.ball_x, scene.ball_y, scene.field.ball_radius])
+            objects.append((float(np.linalg.norm(ball - cam.position)), "ball", None))
+        for i, r in enumerate(scene.robots):
+            if i == scene.viewer:
+                continue
+            centre = np.array([r.x, r.y, 100.0 if r.fallen else 290.0])
+            if not self._sphere_visible(centre, 380.0):
+                continue
+            dist = float(np.linalg.norm(centre - cam.position))
+            objects.append((dist, "robot", (r, dist)))
+        objects.sort(key=lambda o: -o[0])
+        for _, kind, obj in objects:
+            if kind == "cylinder":
+                self._draw_cylinder(obj, pal)
+            elif kind == "ball":
+                self._draw_ball(scene, pal)
+            else:
+                self._draw_robot(obj[0], obj[1], pal)
+
+        img = self._img
+        blur_x = abs(scene.head_yaw_rate) * scene.lighting.exposure * self.k.fx
+        blur_y = abs(scene.head_pitch_rate) * scene.lighting.exposure * self.k.fy
+        kx, ky = int(round(blur_x)), int(round(blur_y))
+        if kx >= 2 or ky >= 2:
+            img = cv2.blur(img, (max(1, kx), max(1, ky)))
+        yuyv = cv2.cvtColor(img, cv2.COLOR_BGR2YUV_YUYV)
+        noise = int(scene.lighting.noise)
+        if rng is not None and noise > 0:
+            bits = max(1, min(4, int(noise).bit_length()))
+            pos, neg = self._noise_pool(bits)
+            n = yuyv.size
+            o1, o2 = (int(x) for x in rng.integers(0, len(pos) - n, 2))
+            cv2.add(yuyv, pos[o1:o1 + n].reshape(yuyv.shape), dst=yuyv)
+            cv2.subtract(yuyv, neg[o2:o2 + n].reshape(yuyv.shape), dst=yuyv)
+        lab = self._lab
+        self._img = self._lab = None
+        return yuyv, lab
+
+    def _draw_robot(self, r, dist: float, pal) -> None:
+        parts = robot_parts(r.team, r.head_yaw, r.head_pitch, r.joint_angles, r.torso_height, r.fallen,
+                            detail=dist < 3500.0).placed(r.x, r.y, r.theta)
+        nb = len(parts.box_centres)
+        # boxes: corners, faces facing the camera, shading, pixel corners (all boxes at once)
+        local = _BOX_SIGNS[None, :, :] * parts.box_halves[:, None, :]  # (B, 8, 3)
+        corners = parts.box_centres[:, None, :] + np.einsum("bij,bkj->bki", parts.box_rotations, local)
+        cv_c = self._to_cv(corners.reshape(-1, 3)).reshape(nb, 8, 3)
+        normals = np.einsum("bij,fj->bfi", parts.box_rotations, _FACE_AXES)  # (B, 6, 3)
+        extent = (np.abs(_FACE_AXES)[None, :, :] * parts.box_halves[:, None, :]).sum(axis=2)  # (B, 6)
+        face_centres = parts.box_centres[:, None, :] + normals * extent[..., None]
+        facing = np.einsum("bfi,bfi->bf", normals, self._cam_pos - face_centres) > 0
+        shade = 0.8 + 0.2 * np.maximum(0.0, normals @ self._light)  # (B, 6)
+        front = (cv_c[..., 2] >= NEAR).all(axis=1)
+        z = np.maximum(cv_c[..., 2], NEAR)
+        pix = np.stack([(self.k.fx * cv_c[..., 0] / z + self.k.cx) * SCALE,
+                        (self.k.fy * cv_c[..., 1] / z + self.k.cy) * SCALE], axis=2)
+        pix = np.clip(pix, -2e8, 2e8).round().astype(np.int32)  # (B, 8, 2)
+        # spheres
+        sc = self._to_cv(parts.sphere_centres)
+        # painter's order over all parts of this robot (band and joints drawn over coincident parts)
+        d_box = np.linalg.norm(parts.box_centres - self._cam_pos, axis=1)
+        d_box = d_box - np.where(np.isin(parts.box_labels, (Label.BAND_RED, Label.BAND_BLUE)), 60.0, 0.0)
+        d_sph = np.linalg.norm(parts.sphere_centres - self._cam_pos, axis=1) - 15.0
+        order = np.argsort(-np.concatenate([d_box, d_sph]), kind="stable")
+        lab_img = self._lab
+        img = self._img
+        for idx in order:
+            if idx < nb:
+                label = int(parts.box_labels[idx])
+                base = pal[label]
+                for f in np.nonzero(facing[idx])[0]:
+                    if front[idx]:
+                        poly = pix[idx, _BOX_FACES[f]]
+                    else:
+                        clipped = _clip_near(cv_c[idx, _BOX_FACES[f]], NEAR)
+                        if len(clipped) < 3:
+                            continue
+                        poly = self._pix(clipped)
+                    colour = (base * shade[idx, f]).tolist()
+                    cv2.fillConvexPoly(img, poly, colour, cv2.LINE_8, SHIFT)
+                    if lab_img is not None:
+                        cv2.fillConvexPoly(lab_img, poly, label, cv2.LINE_8, SHIFT)
+            else:
+                j = idx - nb
+                c = sc[j]
+                rad_mm = parts.sphere_radii[j]
+                if c[2] <= rad_mm + NEAR:
+                    continue
+                label = int(parts.sphere_labels[j])
+                u = self.k.fx * c[0] / c[2] + self.k.cx
+                v = self.k.fy * c[1] / c[2] + self.k.cy
+                rad = max(1, int(round(self.k.fx * rad_mm / math.sqrt(c[2] ** 2 - rad_mm ** 2) * SCALE)))
+                centre = (int(round(u * SCALE)), int(round(v * SCALE)))
+                cv2.circle(img, centre, rad, (pal[label] * 0.9).tolist(), -1, cv2.LINE_8, SHIFT)
+                if lab_img is not None:
+                    cv2.circle(lab_img, centre, rad, label, -1, cv2.LINE_8, SHIFT)
+
+
+_DEFAULT: dict[tuple, FastRenderer] = {}
+
+
+def render_camera(scene: Scene, camera: str = "top", rng: np.random.Generator | None = None,
+                  labels: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+    """Render one camera frame of `scene` with a shared `FastRenderer` for its field.
+
+    Returns the YUYV frame ((480, 640, 2) uint8, `.tobytes()` gives the 614 400 NAO bytes) and the
+    label map when `labels` is true.
+    """
+    key = (id(scene.field),)
+    r = _DEFAULT.get(key)
+    if r is None:
+        r = _DEFAULT[key] = FastRenderer(scene.field)
+    return r.render(scene, camera, rng, labels)

@@ -1,0 +1,324 @@
+"""`spl match`: launch a whole match as separate processes and summarize it.
+
+Processes: the field server (listens on a loopback port), the game controller and eight agents
+(connect to it). The launcher waits for every process's liveliness token before kick-off and
+names any that never comes, shows a progress line while the match runs, carries on without an
+agent that dies during the match, and prints a summary at the end (one JSON object on stdout
+with `--json`). Ctrl-C or SIGTERM stops every process so that each finishes its log.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+from agent.memory.blocks import GameState
+from logs.recorder import Shutdown, install_shutdown
+from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, Endpoints, Keys, agent_role, check_match_id, free_port, open_session, port_in_use
+from spl.cliutil import ArgumentParser, fail, non_negative_int, positive_float
+from spl.protocol import MatchStatus
+from spl.records import RecordError, decode
+
+ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
+AGENT_NICENESS = 15
+"""Agents run at a lower CPU priority than the field server and game controller (see ARCHITECTURE.md)."""
+
+
+def parser() -> argparse.ArgumentParser:
+    p = ArgumentParser(prog="spl match", description="Run a full match: field server, game controller and eight agents, over Zenoh.")
+    p.add_argument("--seed", type=non_negative_int, default=1, help="match seed (same seed, same lockstep match)")
+    p.add_argument("--half-seconds", type=positive_float, default=120.0, help="playing time per half in s (SPL: 600)")
+    p.add_argument("--halves", type=int, choices=(1, 2), default=2)
+    p.add_argument("--ready-seconds", type=float, default=15.0, help="time to walk to kick-off positions (s)")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--perception", choices=("oracle",), default="oracle")
+    p.add_argument("--world-model", choices=("simple", "ground_truth"), default="simple")
+    p.add_argument("--agents", default=",".join(ALL_AGENTS), help="robots taking part (default all eight)")
+    p.add_argument("--out", default="runs", help="folder for recordings (default runs/)")
+    p.add_argument("--match-id", default=None, help="default: derived from the seed and the time")
+    p.add_argument("--port", type=int, default=0, help="loopback port of the field server (default: a free one)")
+    p.add_argument("--start-timeout", type=float, default=90.0, help="s to wait for every process before kick-off")
+    p.add_argument("--json", action="store_true", help="print only one JSON summary object on stdout")
+    p.add_argument("--crash-agent", action="append", default=[], metavar="NAME@TICK",
+                   help="fault injection: make an agent exit abruptly at a tick, e.g. red-3@1500")
+    return p
+
+
+class Launcher:
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.match_id = args.match_id or f"m{args.seed}-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid() % 10000}"
+        self.run_dir = os.path.join(args.out, self.match_id)
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.exit_reported: set[str] = set()
+        self.alive: set[str] = set()
+        self.status: MatchStatus | None = None
+        self.game_state: GameState | None = None
+        self.lock = threading.Lock()
+        self.messages: list[str] = []
+        self.agents = [a.strip() for a in args.agents.split(",") if a.strip()]
+
+    def say(self, text: str) -> None:
+        self.messages.append(text)
+        print(text, file=sys.stderr, flush=True)
+
+    def _spawn(self, name: str, argv: list[str], nice: int = 0) -> None:
+        log = open(os.path.join(self.run_dir, f"{name}.log"), "w")
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        self.procs[name] = subprocess.Popen([sys.executable, "-m", "spl.cli", *argv], stdout=log, stderr=subprocess.STDOUT, env=env,
+                                            start_new_session=True, preexec_fn=(lambda: os.nice(nice)) if nice else None)
+
+    def _on_alive(self, sample) -> None:
+        role = str(sample.key_expr).split("/alive/", 1)[1]
+        with self.lock:
+            if str(sample.kind) .endswith("PUT"):
+                self.alive.add(role)
+            else:
+                self.alive.discard(role)
+
+    def _on_status(self, sample) -> None:
+        try:
+            st = decode(MatchStatus, sample.payload.to_bytes())
+        except RecordError:
+            return
+        with self.lock:
+            self.status = st
+
+    def _tail(self, name: str) -> str:
+        try:
+            with open(os.path.join(self.run_dir, f"{name}.log")) as fh:
+                lines = [ln.strip() for ln in fh.read().splitlines() if ln.strip()]
+            errs = [ln for ln in lines if "error" in ln.lower()]
+            return (errs or lines or [""])[-1]
+        except OSError:
+            return ""
+
+    def _check_exits(self, started: bool) -> None:
+        for name, p in self.procs.items():
+            code = p.poll()
+            if code is None or name in self.exit_reported:
+                continue
+            if name == "field-server":
+                continue
+            self.exit_reported.add(name)
+            if code != 0 or (started and name in (self.status.lost_agents if self.status else [])):
+                why = self._tail(name)
+                if not started:
+                    raise RuntimeError(f"{name} exited before kick-off (code {code}){': ' + why if why else ''}")
+                if name in self.agents:
+                    t = self.status.sim_time if self.status else 0.0
+                    self.say(f"spl match: agent {name} stopped (code {code}) at t={t:.1f}s; the match goes on without it")
+
+    def run(self) -> dict:
+        a = self.args
+        os.makedirs(self.run_dir, exist_ok=True)
+        port = a.port or free_port()
+        if a.port and port_in_use("127.0.0.1", port):
+            raise BusError(f"port {port} is in use")
+        endpoint = f"tcp/127.0.0.1:{port}"
+        common = ["--match-id", self.match_id, "--out", self.run_dir]
+        self._spawn("field-server", ["field-server", *common, "--seed", str(a.seed), "--mode", a.mode, "--listen", endpoint,
+                                     "--agents", ",".join(self.agents), "--start-timeout", str(a.start_timeout)])
+        deadline = time.monotonic() + 30.0
+        while True:
+            code = self.procs["field-server"].poll()
+            if code is not None:
+                raise RuntimeError(f"field-server exited before kick-off (code {code}): {self._tail('field-server')}")
+            try:
+                with socket.create_connection(("127.0.0.1", port), timeout=0.2):
+                    break
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise RuntimeError("field-server did not start listening within 30 s") from None
+                time.sleep(0.1)
+        session = open_session(Endpoints(connect=[endpoint]))
+        keys = Keys(self.match_id)
+        subs = [session.liveliness().declare_subscriber(keys.alive_all, self._on_alive, history=True),
+                session.declare_subscriber(keys.status, self._on_status),
+                session.declare_subscriber(keys.game_state, self._on_game_state)]
+        self._spawn("gamecontroller", ["gamecontroller", *common, "--connect", endpoint, "--half-seconds", str(a.half_seconds),
+                                       "--halves", str(a.halves), "--ready-seconds", str(a.ready_seconds)])
+        crash = {}
+        for spec in a.crash_agent:
+            name, _, tick = spec.partition("@")
+            crash[name] = tick
+        for name in self.agents:
+            team, player = name.split("-")
+            argv = ["agent", *common, "--team", team, "--player", player, "--seed", str(a.seed), "--mode", a.mode,
+                    "--perception", a.perception, "--world-model", a.world_model, "--connect", endpoint]
+            if name in crash:
+                argv += ["--crash-at-tick", crash[name]]
+            # the field server is the critical path of every tick: agents yield the CPU to it
+            self._spawn(name, argv, nice=AGENT_NICENESS)
+        roles = {FIELD_SERVER_ROLE: "field-server", GAMECONTROLLER_ROLE: "gamecontroller"}
+        for name in self.agents:
+            team, player = name.split("-")
+            roles[agent_role(team, int(player))] = name
+        t0 = time.monotonic()
+        while True:
+            self._check_exits(started=False)
+            with self.lock:
+                missing = [n for r, n in roles.items() if r not in self.alive]
+            if not missing:
+                break
+            if time.monotonic() - t0 > a.start_timeout:
+                raise RuntimeError("never joined: " + ", ".join(missing))
+            time.sleep(0.05)
+        if not a.json:
+            self.say(f"spl match {self.match_id}: all {len(roles)} processes joined in {time.monotonic() - t0:.1f}s; kick-off")
+        wall0 = time.monotonic()
+        last_line = 0.0
+        fs = self.procs["field-server"]
+        while fs.poll() is None:
+            self._check_exits(started=True)
+            now = time.monotonic()
+            if now - last_line > 2.0 and self.status is not None:
+                last_line = now
+                self._progress()
+            time.sleep(0.05)
+        wall = time.monotonic() - wall0
+        for s in subs:
+            s.undeclare()
+        session.close()
+        self._finish_children()
+        return self._summary(wall)
+
+    def _progress(self) -> None:
+        st = self.status
+        score = self._live_score()
+        rtf = st.sim_time / st.wall_time if st.wall_time > 0 else 0.0
+        state = self.game_state.state if self.game_state else "?"
+        print(f"  t={st.sim_time:7.1f}s  {state:8s}  blue {score[0]} : {score[1]} red  {rtf:4.1f}x real time  agents {len(st.active_agents)}/{len(self.agents)}",
+              file=sys.stderr, flush=True)
+
+    def _live_score(self) -> tuple[int, int]:
+        gs = self.game_state
+        if gs is None:
+            return (0, 0)
+        return (gs.team_info("blue").score, gs.team_info("red").score)
+
+    def _on_game_state(self, sample) -> None:
+        try:
+            gs = decode(GameState, sample.payload.to_bytes())
+        except RecordError:
+            return
+        with self.lock:
+            self.game_state = gs
+
+    def _finish_children(self) -> None:
+        deadline = time.monotonic() + 20.0
+        for name, p in self.procs.items():
+            left = max(0.1, deadline - time.monotonic())
+            try:
+                p.wait(timeout=left)
+            except subprocess.TimeoutExpired:
+                p.send_signal(signal.SIGTERM)
+        for name, p in self.procs.items():
+            try:
+                p.wait(timeout=10.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+    def terminate(self) -> None:
+        for p in self.procs.values():
+            if p.poll() is None:
+                try:
+                    p.send_signal(signal.SIGTERM)
+                except ProcessLookupError:
+                    pass
+        for p in self.procs.values():
+            try:
+                p.wait(timeout=15.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+    def _read(self, name: str) -> dict:
+        try:
+            with open(os.path.join(self.run_dir, name)) as fh:
+                return json.load(fh)
+        except (OSError, ValueError):
+            return {}
+
+    def _summary(self, wall: float) -> dict:
+        field = self._read("field.summary.json")
+        gc = self._read("gamecontroller.summary.json")
+        if field.get("status") not in ("finished",):
+            raise RuntimeError(f"the field server ended with status {field.get('status', 'unknown')}: {field.get('error') or self._tail('field-server')}")
+        agents = {}
+        for name in self.agents:
+            s = self._read(f"{name}.summary.json")
+            code = self.procs[name].returncode
+            agents[name] = {"frames": int(s.get("frames", 0)), "restarts": 0, "exit_code": code,
+                            "crashed": name in field.get("lost_agents", []) or code not in (0, None)}
+        logs = {name: os.path.join(self.run_dir, f"{name}.mcap") for name in self.agents}
+        logs["field"] = os.path.join(self.run_dir, "field.mcap")
+        logs["gamecontroller"] = os.path.join(self.run_dir, "gamecontroller.mcap")
+        sim = float(field.get("sim_seconds", 0.0))
+        score = gc.get("score", {"blue": 0, "red": 0})
+        return {
+            "match_id": self.match_id, "seed": self.args.seed, "mode": self.args.mode, "perception": self.args.perception,
+            "world_model": self.args.world_model,
+            "score": {"blue": int(score.get("blue", 0)), "red": int(score.get("red", 0))},
+            "goals": field.get("goals", []), "sim_seconds": sim, "wall_seconds": round(wall, 3),
+            "real_time_factor": round(sim / wall, 3) if wall > 0 else 0.0, "logs": logs,
+            "ball_trajectory_sha256": field.get("ball_trajectory_sha256", ""), "agents": agents,
+            "game_over": bool(gc.get("game_over", False)),
+        }
+
+
+def print_summary(s: dict) -> None:
+    print(f"match {s['match_id']} (seed {s['seed']}, {s['mode']}, {s['perception']} perception): "
+          f"blue {s['score']['blue']} : {s['score']['red']} red")
+    for g in s["goals"]:
+        who = f"{g['team']}-{g['player']}" if g.get("player") else g["team"]
+        print(f"  goal {who} at {g['sim_time']:.1f}s")
+    print(f"  {s['sim_seconds']:.1f}s simulated in {s['wall_seconds']:.1f}s wall ({s['real_time_factor']:.2f}x real time)")
+    lost = [n for n, a in s["agents"].items() if a["crashed"]]
+    if lost:
+        print(f"  agents that stopped during the match: {', '.join(lost)}")
+    print(f"  logs in {os.path.dirname(s['logs']['field'])}")
+
+
+def command(argv: list[str]) -> int:
+    args = parser().parse_args(argv)
+    try:
+        if args.match_id:
+            check_match_id(args.match_id)
+        agents = [x.strip() for x in args.agents.split(",") if x.strip()]
+        bad = [x for x in agents if x not in ALL_AGENTS]
+        if bad or not agents:
+            raise ValueError(f"unknown robot {bad[0]!r} in --agents (use blue-1..blue-4, red-1..red-4)" if bad else "--agents is empty")
+        if not (0 <= args.port <= 65535):
+            raise ValueError(f"port must be 0..65535, got {args.port}")
+        if args.ready_seconds < 0:
+            raise ValueError(f"ready time must be >= 0, got {args.ready_seconds}")
+        for spec in args.crash_agent:
+            name, sep, tick = spec.partition("@")
+            if name not in agents or not sep or not tick.isdigit():
+                raise ValueError(f"bad --crash-agent {spec!r} (expected NAME@TICK with a robot taking part)")
+    except ValueError as exc:
+        return fail("spl match", str(exc))
+    install_shutdown()
+    launcher = Launcher(args)
+    try:
+        summary = launcher.run()
+    except (KeyboardInterrupt, Shutdown):
+        launcher.terminate()
+        print("spl match: interrupted; every process was stopped and its log finished", file=sys.stderr)
+        return 130
+    except (RuntimeError, BusError) as exc:
+        launcher.terminate()
+        return fail("spl match", str(exc), code=1)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print_summary(summary)
+    return 0
