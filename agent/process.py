@@ -31,7 +31,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs", help="folder for this match's logs (default: runs/<match-id>)")
     p.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
     p.add_argument("--listen", action="append", default=[], help="Zenoh endpoint to listen on (repeatable)")
-    p.add_argument("--crash-at-tick", type=int, default=-1, help="fault injection: exit abruptly at this tick")
+    p.add_argument("--crash-at-tick", default="", help="fault injection: exit abruptly at this tick (or 'start': before joining)")
     p.add_argument("--frame-timeout", type=float, default=60.0, help="s to wait for a frame before giving up")
     return p
 
@@ -45,6 +45,11 @@ def command(argv: list[str]) -> int:
     except ValueError as exc:
         return fail("spl agent", str(exc))
     name = f"{args.team}-{args.player}"
+    if args.crash_at_tick == "start":
+        return fail(f"spl agent {name}", "fault injection: exiting before joining the match", code=3)
+    if args.crash_at_tick and not args.crash_at_tick.isdigit():
+        return fail(f"spl agent {name}", f"--crash-at-tick must be a tick number or 'start', got {args.crash_at_tick!r}")
+    crash_tick = int(args.crash_at_tick) if args.crash_at_tick else -1
     out_dir = os.path.join(args.out, args.match_id) if not os.path.basename(os.path.normpath(args.out)) == args.match_id else args.out
     os.makedirs(out_dir, exist_ok=True)
     identity = RobotIdentity(team=args.team, player=args.player, team_number=1 if args.team == "blue" else 2)
@@ -71,7 +76,7 @@ def command(argv: list[str]) -> int:
         link = SimulatorLink(session, Keys(args.match_id), identity, runtime.needs_truth, args.frame_timeout)
         interface = SimulatorInterface(runtime, link, args.mode, args.frame_timeout)
         while interface.run_tick():
-            if args.crash_at_tick >= 0 and interface.last_tick >= args.crash_at_tick:
+            if crash_tick >= 0 and interface.last_tick >= crash_tick:
                 recorder.close()  # the log so far stays readable; the process then dies abruptly
                 os._exit(3)
     except (KeyboardInterrupt, Shutdown):

@@ -88,6 +88,7 @@ class FieldServer:
         self.goals: list[dict] = []
         self.events_pending: list[RefereeEvent] = []
         self.frames_sent: dict[str, int] = {a: 0 for a in config.agents}
+        self.frames_answered: dict[str, int] = {a: 0 for a in config.agents}
         self.team_sequences: dict[str, int] = {a: 0 for a in config.agents}
         self.ball_hash = hashlib.sha256()
         self.wall_start = 0.0
@@ -212,6 +213,7 @@ class FieldServer:
         reply = None
         if lockstep:
             self.waker.watch(self.config.command_timeout, self.keys.gc_reply, encode(ControllerReply(tick=WAKE_TICK)))
+            started = time.monotonic()
             while reply is None:
                 r = self._decode_reply(self.reply_sub.recv().payload.to_bytes())
                 if r is not None and r.tick == self.tick:
@@ -221,7 +223,9 @@ class FieldServer:
                         gone = GAMECONTROLLER_ROLE not in self.alive
                     if gone:
                         raise ParticipantMissing("the game controller left the match")
-                    raise ParticipantMissing(f"the game controller did not answer within {self.config.command_timeout:.0f} s")
+                    if time.monotonic() - started >= self.config.command_timeout:
+                        raise ParticipantMissing(f"the game controller did not answer within {self.config.command_timeout:.0f} s")
+                    # a wake-up for someone else (an agent left): keep waiting
             self.waker.progress()
         else:
             while True:
@@ -292,6 +296,7 @@ class FieldServer:
                 if agent_role(*_split(a)) not in alive:
                     self._drop_agent(a)
                 continue
+            self.frames_answered[a] += 1
             c = cf.command
             self.world.set_command(a, c.walk_vx, c.walk_vy, c.walk_omega, c.joint_targets or None, c.kick_active)
             self.team_sequences[a] = cf.team_sequence
@@ -386,7 +391,7 @@ class FieldServer:
         return {
             "ticks": self.tick, "sim_seconds": round(self.world.sim_time, 3), "wall_seconds": round(wall, 3),
             "goals": self.goals, "ball_trajectory_sha256": self.ball_hash.hexdigest(),
-            "frames_sent": self.frames_sent, "lost_agents": self.lost, "game_over": self.game_over,
+            "frames_sent": self.frames_sent, "frames_answered": self.frames_answered, "lost_agents": self.lost, "game_over": self.game_over,
             "tick_ms": {k: round(v / max(1, self.tick) * 1000.0, 4) for k, v in self.timing.items()},
         }
 

@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0 if argv else 2
     name, rest = argv[0], argv[1:]
     if name not in COMMANDS:
-        print(f"spl: unknown command {name!r}\n\n{usage()}", file=sys.stderr)
+        print(f"spl: unknown command {name!r} (spl --help lists the commands)", file=sys.stderr)
         return 2
     module_name = COMMANDS[name][0]
     try:

@@ -47,7 +47,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--start-timeout", type=float, default=90.0, help="s to wait for every process before kick-off")
     p.add_argument("--json", action="store_true", help="print only one JSON summary object on stdout")
     p.add_argument("--crash-agent", action="append", default=[], metavar="NAME@TICK",
-                   help="fault injection: make an agent exit abruptly at a tick, e.g. red-3@1500")
+                   help="fault injection: make an agent exit abruptly at a tick, e.g. red-3@1500 (or @start: before joining)")
     return p
 
 
@@ -256,7 +256,8 @@ class Launcher:
         for name in self.agents:
             s = self._read(f"{name}.summary.json")
             code = self.procs[name].returncode
-            agents[name] = {"frames": int(s.get("frames", 0)), "restarts": 0, "exit_code": code,
+            frames = int(field.get("frames_answered", {}).get(name, s.get("frames", 0)))
+            agents[name] = {"frames": frames, "restarts": 0, "exit_code": code,
                             "crashed": name in field.get("lost_agents", []) or code not in (0, None)}
         logs = {name: os.path.join(self.run_dir, f"{name}.mcap") for name in self.agents}
         logs["field"] = os.path.join(self.run_dir, "field.mcap")
@@ -302,7 +303,7 @@ def command(argv: list[str]) -> int:
             raise ValueError(f"ready time must be >= 0, got {args.ready_seconds}")
         for spec in args.crash_agent:
             name, sep, tick = spec.partition("@")
-            if name not in agents or not sep or not tick.isdigit():
+            if name not in agents or not sep or not (tick.isdigit() or tick == "start"):
                 raise ValueError(f"bad --crash-agent {spec!r} (expected NAME@TICK with a robot taking part)")
     except ValueError as exc:
         return fail("spl match", str(exc))

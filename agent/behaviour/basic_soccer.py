@@ -27,7 +27,7 @@ from agent.memory.blocks import (
 from spl.field import SPL_2011
 from spl.nao import NAO, STAND_TORSO_HEIGHT, WALK_MAX_OMEGA, WALK_MAX_VX, WALK_MAX_VY
 
-KICK_SPOT_X = 165.0
+KICK_SPOT_X = 145.0
 """mm: ball distance in front of the torso where the kicking foot meets it."""
 FOOT_Y = 50.0
 """mm: lateral offset of each foot's centre."""
@@ -166,7 +166,7 @@ class ApproachAndKick(Task):
                 return None
             foot = FOOT_Y if rby > 0 else -FOOT_Y
             ex, ey = rbx - KICK_SPOT_X, rby - foot
-            if abs(ex) < 25.0 and abs(ey) < 18.0 and abs(heading_err) < 0.2:
+            if abs(ex) < 20.0 and abs(ey) < 15.0 and abs(heading_err) < 0.2:
                 req.kick = True
                 req.kick_leg = "left" if foot > 0 else "right"
                 req.kick_heading = 0.0
@@ -211,14 +211,14 @@ class Defender(Task):
         if not ctx.ball.valid or ctx.ball.age > 4.0:
             return GoToPosition(x=own_goal_x + sign * 1500.0, y=side * 700.0, theta=0.0 if sign > 0 else math.pi)
         bx, by = ctx.ball.x, ctx.ball.y
-        in_own_half = (bx * sign) < 300.0
-        on_my_side = by * side > -400.0
+        deep = (bx * sign) < -800.0  # well inside the own half
+        on_my_side = by * side > -300.0
         dist = math.hypot(ctx.ball.rel_x, ctx.ball.rel_y)
-        if (in_own_half and on_my_side) or dist < 700.0:
+        if (deep and on_my_side and dist < 1800.0) or dist < 500.0:
             return ApproachAndKick()
         # between ball and goal, 1.5 m in front of the goal, shifted to the own side
         x = own_goal_x + sign * 1500.0
-        y = 0.5 * by + side * 500.0
+        y = 0.4 * by + side * 600.0
         return GoToPosition(x=round(x, -1), y=round(max(-1600.0, min(1600.0, y)), -1), theta=None)
 
 

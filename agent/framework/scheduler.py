@@ -74,6 +74,9 @@ def select_modules(
         if mod not in selected:
             selected.append(mod)
             for b in mod.provides:
+                configured = providers.get(_bname(b))
+                if configured is not None and configured != mod.name():
+                    raise SchedulerError(f"two providers for {_bname(b)}: {mod.name()} (selected for {name}) and {configured} (configured)")
                 other = chosen.get(b)
                 if other is not None and other is not mod:
                     raise SchedulerError(f"two providers for {_bname(b)}: {other.name()} and {mod.name()}")

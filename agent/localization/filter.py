@@ -127,8 +127,8 @@ DEFAULT_PARAMETERS: dict[str, Any] = {
     "seed_heading_floor": 0.03,
     # kidnap detection: running fraction of landmark percepts the best model accepts
     "consistency_rate": 0.08,
-    "kidnap_consistency": 0.3,
-    "kidnap_min_observations": 12,
+    "kidnap_consistency": 0.15,
+    "kidnap_min_observations": 20,
     "kidnap_position_sigma": 700.0,
     "kidnap_heading_sigma": 0.4,
     # spread belief (unknown pose): grid of models

@@ -48,6 +48,9 @@ MODULE_PARAMETERS = {
     "set_placement_weight": 0.3,
     "ball_valid_age": 3.0,
     "pose_valid_sigma": 1000.0,
+    # per-frame caps (CPU bound): the longest lines and the nearest intersections are used
+    "max_lines_per_frame": 4,
+    "max_intersections_per_frame": 3,
 }
 
 
@@ -231,12 +234,14 @@ class MultiModelLocalization(Module):
         feats = self.memory.get(FieldFeaturePercept)
         if feats.centre_circle_seen:
             f.observe_centre_circle(feats.centre_circle_x, feats.centre_circle_y, feats.centre_circle_sigma)
-        for it in feats.intersections:
+        inters = sorted(feats.intersections, key=lambda i: i.distance if i.distance > 0 else math.hypot(i.rel_x, i.rel_y))
+        for it in inters[: self.params["max_intersections_per_frame"]]:
             d, b = it.distance, it.bearing
             if d <= 0.0:
                 d, b = math.hypot(it.rel_x, it.rel_y), math.atan2(it.rel_y, it.rel_x)
             f.observe_intersection(it.kind, d, b, it.distance_sigma, it.bearing_sigma)
-        for ln in feats.lines:
+        lines = sorted(feats.lines, key=lambda ln: -math.hypot(ln.x2 - ln.x1, ln.y2 - ln.y1))
+        for ln in lines[: self.params["max_lines_per_frame"]]:
             f.observe_line(ln.x1, ln.y1, ln.x2, ln.y2, ln.sigma)
 
     def _shared_balls(self, ident: RobotIdentity, now: float) -> None:

@@ -49,7 +49,7 @@ class BasicMotion(Module):
         "step_amplitude": 0.22,  # rad of hip pitch swing at full forward speed
         "step_lift": 0.35,  # rad of extra knee bend of the swing leg
         "kick_lift_time": 0.30,  # s
-        "kick_swing_time": 0.20,  # s
+        "kick_swing_time": 0.13,  # s
         "kick_hold_time": 0.10,  # s
         "kick_return_time": 0.35,  # s
     }

@@ -217,12 +217,16 @@ def form_blobs(runs: Runs, colours: tuple[int, ...] | None = None, width_ratio: 
         src, dst = src[pick[first]], dst_sorted[first]
     parent = np.arange(n, dtype=np.int64)
     parent[dst] = src
-    while True:
-        nxt = parent[parent]
-        if np.array_equal(nxt, parent):
-            break
-        parent = nxt
-    _, blob_of_run = np.unique(parent, return_inverse=True)
+    if len(dst):
+        # pointer jumping: chains are at most one run per scan line long
+        for _ in range(int(n_lines).bit_length() + 1):
+            nxt = parent[parent]
+            if (nxt == parent).all():
+                break
+            parent = nxt
+    is_root = parent == np.arange(n)
+    root_index = np.cumsum(is_root) - 1
+    blob_of_run = root_index[parent]
     # regroup runs by blob, along x
     order = np.lexsort((line, blob_of_run))
     runs = runs.select(order)
@@ -239,19 +243,21 @@ def form_blobs(runs: Runs, colours: tuple[int, ...] | None = None, width_ratio: 
     k = np.minimum(slope_span, counts - 1)
     a_s, b_s = first_i, first_i + k
     a_e, b_e = last_i - k, last_i
-    with np.errstate(divide="ignore", invalid="ignore"):
-        slope_s = np.where(k > 0, (y[b_s] - y[a_s]) / (x[b_s] - x[a_s]), 0.0)
-        slope_e = np.where(k > 0, (y[b_e] - y[a_e]) / (x[b_e] - x[a_e]), 0.0)
-        mid_s = (x[a_s] + x[b_s]) / 2
-        mid_e = (x[a_e] + x[b_e]) / 2
-        rate = np.where((counts >= 2 * slope_span + 1) & (mid_e > mid_s), (slope_e - slope_s) / (mid_e - mid_s), 0.0)
+    dx_s = np.maximum(x[b_s] - x[a_s], 1e-9)
+    dx_e = np.maximum(x[b_e] - x[a_e], 1e-9)
+    slope_s = np.where(k > 0, (y[b_s] - y[a_s]) / dx_s, 0.0)
+    slope_e = np.where(k > 0, (y[b_e] - y[a_e]) / dx_e, 0.0)
+    mid_s = (x[a_s] + x[b_s]) / 2
+    mid_e = (x[a_e] + x[b_e]) / 2
+    curved = (counts >= 2 * slope_span + 1) & (mid_e > mid_s)
+    rate = np.where(curved, (slope_e - slope_s) / np.maximum(mid_e - mid_s, 1e-9), 0.0)
     y0 = runs.y_start.astype(float)
     y1 = runs.y_end.astype(float)
     return Blobs(
         colour=runs.colour[first_i].astype(np.int64),
         n_runs=counts,
         xs=x[first_i], ys=y[first_i], xe=x[last_i], ye=y[last_i],
-        slope_start=np.nan_to_num(slope_s), slope_end=np.nan_to_num(slope_e), slope_rate=np.nan_to_num(rate),
+        slope_start=slope_s, slope_end=slope_e, slope_rate=rate,
         x_min=x[first_i], x_max=x[last_i],
         y_min=np.minimum.reduceat(y0, first_i), y_max=np.maximum.reduceat(y1, first_i),
         thickness=np.add.reduceat(length, first_i) / counts,

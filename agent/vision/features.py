@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from agent.camera.model import CameraModel
-from agent.vision.blobs import Blobs, Runs, form_blobs
+from agent.vision.blobs import Blobs, Runs
 from agent.vision.colortable import Colour
 from agent.vision.detections import CircleDetection, IntersectionDetection, LineDetection
 from agent.vision.segments import LineSegment, SegmentParams, find_segments
@@ -29,13 +29,19 @@ class FeatureParams:
     line_width: float = 50.0
     circle_radius: float = 600.0
     circle_radius_tolerance: float = 0.25
+    circle_min_arc: float = math.radians(70.0)
+    """Arc of the centre circle (seen from its fitted centre) needed to accept it."""
+    circle_min_points: int = 16
     """Accepted relative radius error of a three-point circle."""
     curve_angle: float = math.radians(12.0)
     """Angle between the halves above which a segment is a curve."""
     corner_deviation: float = 60.0
     """A polyline bending this far (mm) from its chord may be two lines meeting at a corner."""
     corner_angle: float = math.radians(25.0)
-    min_curve_points: int = 6
+    min_curve_points: int = 8
+    fit_tolerance: float = 25.0
+    """RMS residual (mm) a piece may have around its line or circle fit, plus a share of distance."""
+    fit_tolerance_per_mm: float = 0.01
     min_curve_length: float = 300.0
     max_range: float = 6000.0
     """Ground points farther than this are dropped (mm)."""
@@ -58,22 +64,23 @@ class FeatureParams:
             self.segment = SegmentParams(min_runs=5, min_span=16.0)
 
 
-def line_runs(runs: Runs, camera: CameraModel, p: FeatureParams) -> Runs:
+def line_run_mask(runs: Runs, camera: CameraModel, p: FeatureParams) -> np.ndarray:
     """White runs that can be painted lines: beside green, thin enough, below the horizon."""
-    white = runs.colour == Colour.WHITE
-    beside_green = (runs.prev_colour == Colour.GREEN) | (runs.next_colour == Colour.GREEN)
-    sel = runs.select(white & beside_green)
-    if len(sel) == 0:
-        return sel
-    x = sel.x.astype(float)
-    y = sel.y_centre
-    uv = np.stack([x, y], axis=1) if sel.vertical else np.stack([y, x], axis=1)
+    mask = (runs.colour == Colour.WHITE) & ((runs.prev_colour == Colour.GREEN) | (runs.next_colour == Colour.GREEN))
+    idx = np.flatnonzero(mask)
+    if len(idx) == 0:
+        return mask
+    x = (runs.line[idx] * runs.line_step).astype(float)
+    y = (runs.start[idx] + runs.end[idx] + 1) * (runs.sample_step * 0.5) - 0.5
+    uv = np.stack([x, y], axis=1) if runs.vertical else np.stack([y, x], axis=1)
     xy, ok = camera.image_to_plane(uv, 0.0)
-    dist = np.where(ok, np.linalg.norm(np.nan_to_num(xy) - camera.position[:2], axis=1), np.inf)
+    dist = np.where(ok, np.hypot(np.nan_to_num(xy[:, 0]) - camera.position[0],
+                                 np.nan_to_num(xy[:, 1]) - camera.position[1]), np.inf)
     rng = np.sqrt(dist ** 2 + camera.position[2] ** 2)
     expected = camera.intrinsics.fx * p.line_width / np.maximum(rng, 1.0)
-    thin = sel.length <= p.thickness_factor * expected + p.thickness_slack
-    return sel.select(ok & thin & (dist < p.max_range))
+    length = (runs.end[idx] - runs.start[idx] + 1) * runs.sample_step
+    mask[idx] = ok & (length <= p.thickness_factor * expected + p.thickness_slack) & (dist < p.max_range)
+    return mask
 
 
 def _angle_between(d1, d2) -> float:
@@ -186,7 +193,9 @@ def ground_pieces(seg: LineSegment, xy: np.ndarray, ok: np.ndarray, camera: Came
         start += n - 1
         if n < 2:
             continue
-        centre, direction, _ = _line_fit(pts)
+        centre, direction, line_rms = _line_fit(pts)
+        dist = math.hypot(centre[0] - cam[0], centre[1] - cam[1])
+        tol = p.fit_tolerance + p.fit_tolerance_per_mm * dist
         t = (pts - centre) @ direction
         length = float(t.max() - t.min())
         half_angle = 0.0
@@ -200,7 +209,10 @@ def ground_pieces(seg: LineSegment, xy: np.ndarray, ok: np.ndarray, camera: Came
             if half_angle > p.curve_angle:
                 kind = "curve"
                 circle = circle_through(pts[0], pts[mid], pts[-1])
-        dist = math.hypot(centre[0] - cam[0], centre[1] - cam[1])
+        if kind == "line" and line_rms > tol:
+            continue  # neither straight nor a clean arc: not a field marking
+        if kind == "curve" and _circle_fit_rms(pts) > tol:
+            continue
         sigma = 0.04 * dist + dist * dist / max(cam[2], 100.0) / camera.intrinsics.fx + 15.0
         if kind == "line":
             a = centre + direction * t.min()
@@ -268,6 +280,8 @@ def find_circle(curves: list[LineDetection], lines: list[LineDetection], p: Feat
     ang = np.sort(ang)
     gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * math.pi]))
     arc = float(2 * math.pi - gaps.max()) if len(ang) > 1 else 0.0
+    if arc < p.circle_min_arc or len(pts) < p.circle_min_points:
+        return None
     dist = math.hypot(cx, cy)
     sigma = 0.05 * dist + 40.0 + rms
     return CircleDetection(rel_x=cx, rel_y=cy, radius=p.circle_radius, sigma=float(sigma), points=len(pts), arc=arc)
@@ -325,25 +339,23 @@ def find_intersections(lines: list[LineDetection], circle: CircleDetection | Non
     return out
 
 
-def detect_field_features(camera: CameraModel, vertical_runs: Runs, horizontal_runs: Runs, p: FeatureParams,
+def detect_field_features(camera: CameraModel, blob_sets: list[Blobs], p: FeatureParams,
                           exclude: list[tuple[float, float, float, float]] | None = None):
-    """(lines, curves, centre circle, intersections, image segments, blobs used)."""
+    """(lines, curves, centre circle, intersections, image segments) from the white blobs of both
+    scan directions (blobs whose centre lies in an `exclude` box are left out)."""
     segs: list[LineSegment] = []
-    blob_sets = []
-    for runs in (vertical_runs, horizontal_runs):
-        sel = line_runs(runs, camera, p)
-        if exclude and len(sel):
-            x = sel.x.astype(float)
-            y = sel.y_centre
-            u, v = (x, y) if sel.vertical else (y, x)
-            keep = np.ones(len(sel), dtype=bool)
-            for (u0, v0, u1, v1) in exclude:
-                keep &= ~((u >= u0) & (u <= u1) & (v >= v0) & (v <= v1))
-            sel = sel.select(keep)
-        blobs = form_blobs(sel)
-        blob_sets.append(blobs)
-        if len(blobs):
-            segs.extend(find_segments(blobs, np.arange(len(blobs)), p.segment))
+    for blobs in blob_sets:
+        idx = np.flatnonzero(blobs.colour == Colour.WHITE)
+        if exclude and len(idx):
+            keep = []
+            for i in idx.tolist():
+                u0, v0, u1, v1 = blobs.bbox_image(i)
+                cu, cv = (u0 + u1) / 2, (v0 + v1) / 2
+                if not any(a <= cu <= c and b <= cv <= d for (a, b, c, d) in exclude):
+                    keep.append(i)
+            idx = np.array(keep, dtype=np.int64)
+        if len(idx):
+            segs.extend(find_segments(blobs, idx, p.segment))
     detections = []
     if segs:
         uv = [np.stack(s.image_points(), axis=1) for s in segs]
@@ -363,4 +375,4 @@ def detect_field_features(camera: CameraModel, vertical_runs: Runs, horizontal_r
                 d.on_centre_circle = True
         lines = [ln for ln in lines if not ln.on_centre_circle]
     intersections = find_intersections(lines, circle, p)
-    return lines, curves, circle, intersections, segs, blob_sets
+    return lines, curves, circle, intersections, segs

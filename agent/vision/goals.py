@@ -64,22 +64,36 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
         top, bottom = float(v.min()) - row_step / 2, float(v.max()) + row_step / 2
         if bottom - top < thick and top > row_step and bottom < height - row_step:
             continue  # wider than tall: a crossbar, not a post
-        lo, hi = float(u.min()) - thick / 2, float(u.max()) + thick / 2
+        fit = np.polyfit(v, u, 1) if np.ptp(v) > 0 else np.array([0.0, float(np.mean(u))])
         for g in groups:
-            if g["colour"] == s.colour and lo <= g["hi"] and g["lo"] <= hi:
+            if g["colour"] != s.colour:
+                continue
+            # compare the two posts' columns at the rows between them
+            row = (max(top, g["top"]) + min(bottom, g["bottom"])) / 2.0
+            if abs(np.polyval(fit, row) - np.polyval(g["fit"], row)) < 0.75 * max(thick, g["width"]) + 2.0:
                 g["u"] = np.concatenate([g["u"], u])
                 g["v"] = np.concatenate([g["v"], v])
                 g["top"] = min(g["top"], top)
                 g["bottom"] = max(g["bottom"], bottom)
                 g["width"] = max(g["width"], thick)
-                g["lo"], g["hi"] = min(g["lo"], lo), max(g["hi"], hi)
+                if np.ptp(g["v"]) > 0:
+                    g["fit"] = np.polyfit(g["v"], g["u"], 1)
                 break
         else:
             groups.append({"colour": s.colour, "u": u, "v": v, "top": top, "bottom": bottom, "width": thick,
-                           "lo": lo, "hi": hi})
+                           "fit": fit})
     posts: list[PostDetection] = []
     bar_sides: list[str] = []
     for g in groups:
+        # keep the points on the post's axis (drop a crossbar the segment may have run into)
+        if len(g["v"]) >= 4:
+            low = g["v"] >= np.median(g["v"])
+            axis = np.polyfit(g["v"][low], g["u"][low], 1) if np.ptp(g["v"][low]) > 0 else g["fit"]
+            on_axis = np.abs(g["u"] - np.polyval(axis, g["v"])) <= max(g["width"], 4.0)
+            if on_axis.sum() >= 2:
+                g["u"], g["v"] = g["u"][on_axis], g["v"][on_axis]
+                g["top"] = float(g["v"].min()) - row_step / 2
+                g["bottom"] = float(g["v"].max()) + row_step / 2
         span = g["bottom"] - g["top"]
         w = g["width"]
         cut_top = g["top"] <= row_step

@@ -24,7 +24,7 @@ from agent.vision.detections import (
     PostDetection,
     RobotDetection,
 )
-from agent.vision.features import FeatureParams, detect_field_features
+from agent.vision.features import FeatureParams, detect_field_features, line_run_mask
 from agent.vision.goals import GoalParams, detect_posts
 from agent.vision.robots import RobotParams, detect_robots
 from agent.vision.segments import LineSegment
@@ -108,8 +108,14 @@ class VisionPipeline:
         v_runs, h_runs = scan_runs(grid, ROW_STEP, COL_STEP)
         res.vertical_runs, res.horizontal_runs = v_runs, h_runs
         lap("runs")
-        hb = form_blobs(v_runs, OBJECT_COLOURS)
-        vb = form_blobs(h_runs, (Colour.ORANGE, Colour.YELLOW, Colour.BLUE))
+        # object colours plus the white runs that can be field lines, one blob pass per direction
+        v_keep = np.isin(v_runs.colour, OBJECT_COLOURS)
+        h_keep = np.isin(h_runs.colour, (Colour.ORANGE, Colour.YELLOW, Colour.BLUE))
+        if p.detect_lines:
+            v_keep |= line_run_mask(v_runs, camera, p.features)
+            h_keep |= line_run_mask(h_runs, camera, p.features)
+        hb = form_blobs(v_runs.select(v_keep))
+        vb = form_blobs(h_runs.select(h_keep))
         res.horizontal_blobs, res.vertical_blobs = hb, vb
         lap("blobs")
         res.robots = detect_robots(camera, hb, grid, ROW_STEP, COL_STEP, p.robots)
@@ -124,7 +130,7 @@ class VisionPipeline:
             for post in res.posts:
                 w = max(post.width_px, 4.0)
                 exclude.append((post.image_x - 1.5 * w, post.top_y - 4, post.image_x + 1.5 * w, post.image_y + 4))
-            lines, curves, circle, inters, segs, _ = detect_field_features(camera, v_runs, h_runs, p.features, exclude)
+            lines, curves, circle, inters, segs = detect_field_features(camera, [hb, vb], p.features, exclude)
             res.lines, res.curves, res.circle, res.intersections, res.line_segments = lines, curves, circle, inters, segs
         lap("lines")
         return res

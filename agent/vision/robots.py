@@ -49,7 +49,7 @@ def detect_robots(camera: CameraModel, horizontal_blobs: Blobs, grid: np.ndarray
                 A, B = boxes[a], boxes[b]
                 if A[4] != B[4]:
                     continue
-                gap = max(p.merge_gap, 0.5 * max(A[3] - A[1], B[3] - B[1]))
+                gap = max(p.merge_gap, 1.5 * max(A[3] - A[1], B[3] - B[1]))
                 if A[0] - gap <= B[2] and B[0] - gap <= A[2] and A[1] - gap <= B[3] and B[1] - gap <= A[3]:
                     boxes[a] = [min(A[0], B[0]), min(A[1], B[1]), max(A[2], B[2]), max(A[3], B[3]), A[4], A[5] + B[5]]
                     del boxes[b]
@@ -89,15 +89,20 @@ def detect_robots(camera: CameraModel, horizontal_blobs: Blobs, grid: np.ndarray
                 if len(body):
                     feet_row = max(feet_row, r_bot + int(body[-1]))
         u = (u0 + u1) / 2.0
+        # the band on the plane at its height: a second, coarser estimate
+        band_xy, band_ok = camera.image_to_plane(np.array([[u, (v0 + v1) / 2.0]]), p.band_height)
+        feet = False
         if feet_row >= 0:
             v = feet_row * row_step + row_step
             xy, ok = camera.image_to_plane(np.array([[u, v]]), 0.0)
             feet = bool(ok[0])
-        else:
-            feet = False
+            if feet and band_ok[0]:
+                d_feet = float(np.hypot(*(xy[0] - camera.position[:2])))
+                d_band = float(np.hypot(*(band_xy[0] - camera.position[:2])))
+                feet = 0.75 < d_feet / max(d_band, 1.0) < 1.33
         if not feet:
             v = (v0 + v1) / 2.0
-            xy, ok = camera.image_to_plane(np.array([[u, v]]), p.band_height)
+            xy, ok = band_xy, band_ok
             if not ok[0]:
                 continue
         rel = xy[0]

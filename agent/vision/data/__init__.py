@@ -1,0 +1,1 @@
+"""Data shipped with the vision package: the default colour table (`colortable.npy`)."""

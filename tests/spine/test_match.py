@@ -1,0 +1,112 @@
+"""Whole matches across real processes (field server, game controller, agents over Zenoh)."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from mcap.reader import make_reader
+
+from logs.reader import read_records
+
+pytestmark = pytest.mark.match
+
+
+def spl(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "spl.cli", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def match(tmp, seed, *extra):
+    r = spl("match", "--json", "--seed", str(seed), "--out", str(tmp), *extra)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+SHORT = ("--half-seconds", "20", "--ready-seconds", "5")
+
+
+@pytest.fixture(scope="module")
+def matches(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs")
+    a = match(out, 11, *SHORT)
+    b = match(out, 11, *SHORT)
+    c = match(out, 12, *SHORT)
+    return a, b, c
+
+
+def deterministic_part(s):
+    return {k: v for k, v in s.items() if k not in ("match_id", "wall_seconds", "real_time_factor", "logs")}
+
+
+def test_all_ten_processes_ran_and_logged_the_whole_match(matches):
+    s = matches[0]
+    assert set(s["logs"]) == {f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)} | {"field", "gamecontroller"}
+    assert s["game_over"]
+    # two halves of 20 s plus initial/ready/set phases and the half-time break
+    assert s["sim_seconds"] > 2 * (20 + 5 + 3)
+    ticks = round(s["sim_seconds"] / 0.01)
+    for name, agent in s["agents"].items():
+        assert not agent["crashed"], name
+        assert agent["frames"] == ticks, name
+        path = s["logs"][name]
+        with open(path, "rb") as fh:
+            reader = make_reader(fh)
+            summary = reader.get_summary()  # finished files have a summary
+            assert summary is not None and summary.statistics.message_count > 0
+            times = [m.log_time for _, _, m in reader.iter_messages(topics=["/FrameInfo"])]
+        assert times == sorted(times)
+        assert len(times) == ticks
+        assert times[0] == 0 and abs(times[-1] / 1e9 - (ticks - 1) * 0.01) < 1e-6  # simulated, not wall, time
+    frames = read_records(s["logs"]["blue-1"], "/FrameInfo")
+    assert [f.tick for _, f in frames[:5]] == [0, 1, 2, 3, 4]
+    assert all(abs(t - f.sim_time) < 1e-9 for t, f in frames[::97])
+
+
+def test_score_equals_the_goals_the_referee_logged(matches):
+    for s in matches:
+        goals = [r for _, r in read_records(s["logs"]["field"], "/referee") if r.kind == "goal"]
+        assert len(goals) == s["score"]["blue"] + s["score"]["red"] == len(s["goals"])
+        states = read_records(s["logs"]["gamecontroller"], "/game_state")
+        final = states[-1][1]
+        assert {t.team: t.score for t in final.teams} == s["score"]
+        assert final.state == "finished"
+
+
+def test_same_seed_same_match_other_seed_other_match(matches):
+    a, b, c = matches
+    assert deterministic_part(a) == deterministic_part(b)
+    assert a["ball_trajectory_sha256"] == b["ball_trajectory_sha256"]
+    assert a["ball_trajectory_sha256"] != c["ball_trajectory_sha256"]
+
+
+def test_agent_logs_hold_the_pipeline_blocks(matches):
+    s = matches[0]
+    for topic in ("/SensorReadings", "/BallPercept", "/RobotPose", "/BallModel", "/MotionRequest", "/MotionCommand", "/BehaviourTrace", "/GameState"):
+        assert read_records(s["logs"]["red-4"], topic), topic
+    # ground truth stays in the field server's log
+    with open(s["logs"]["red-4"], "rb") as fh:
+        topics = {c.topic for c in make_reader(fh).get_summary().channels.values()}
+    assert "/GroundTruth" not in topics and "/truth" not in topics
+
+
+def test_a_lone_striker_scores_and_the_summary_records_it(tmp_path):
+    s = match(tmp_path, 5, "--agents", "blue-4", "--halves", "1", "--half-seconds", "45", "--ready-seconds", "5")
+    assert s["score"]["blue"] >= 1 and s["score"]["red"] == 0
+    assert all(g["team"] == "blue" and g["player"] == 4 for g in s["goals"])
+    goals = [r for _, r in read_records(s["logs"]["field"], "/referee") if r.kind == "goal"]
+    assert len(goals) == s["score"]["blue"]
+    assert all(r.goal_colour == "yellow" for r in goals)  # blue attacks the yellow goal in the first half
+
+
+def test_a_crashed_agent_does_not_stop_the_match(tmp_path):
+    s = match(tmp_path, 2, "--agents", "blue-4,red-1,red-3", "--halves", "1", "--half-seconds", "10",
+              "--ready-seconds", "3", "--crash-agent", "red-3@600")
+    assert s["game_over"]
+    assert s["agents"]["red-3"]["crashed"] and not s["agents"]["blue-4"]["crashed"]
+    assert s["agents"]["red-3"]["frames"] == 601
+    # its log up to the crash stays readable
+    assert len(read_records(s["logs"]["red-3"], "/FrameInfo")) == 601
+    # the referee removed it: the game controller penalized it for pickup
+    final = read_records(s["logs"]["gamecontroller"], "/game_state")[-1][1]
+    assert final.team_info("red").penalties[2] == 8
