@@ -10,6 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from agent.behaviour.basic_soccer import BasicSoccerBehaviour
+from agent.camera.provider import CameraMatrixProvider
+from agent.communication.team_message import TeamMessageComposer
+from agent.localization.module import MultiModelLocalization
 from agent.framework.module import Module
 from agent.memory.blocks import (
     FrameInfo,
@@ -18,43 +21,64 @@ from agent.memory.blocks import (
     MotionCommand,
     RobotIdentity,
     SensorReadings,
+    TeamMessageOut,
     TeamMessagesIn,
 )
+from agent.memory.vision_blocks import CameraImage
 from agent.motion.basic_motion import BasicMotion
+from agent.motion.motion_engine import MotionEngine
+from agent.opponents.module import OpponentTracker
 from agent.perception.oracle import OraclePerception
+from agent.vision.module import VisionPerception
 from agent.world_model.ground_truth import GroundTruthWorldModel
 from agent.world_model.simple import SimpleWorldModel
 
 REGISTRY: list[type[Module]] = [
     OraclePerception,
+    CameraMatrixProvider,
+    VisionPerception,
     SimpleWorldModel,
     GroundTruthWorldModel,
+    MultiModelLocalization,
+    OpponentTracker,
     BasicSoccerBehaviour,
+    TeamMessageComposer,
     BasicMotion,
+    MotionEngine,
 ]
 """Every module an agent can run."""
 
-INTERFACE_BLOCKS: tuple[type, ...] = (FrameInfo, RobotIdentity, SensorReadings, GameState, TeamMessagesIn, GroundTruth)
+INTERFACE_BLOCKS: tuple[type, ...] = (FrameInfo, RobotIdentity, SensorReadings, GameState, TeamMessagesIn, GroundTruth, CameraImage)
 """Blocks the environment interface writes (the percepts, in the report's sense)."""
 
-ROOTS: tuple[type, ...] = (MotionCommand,)
+ROOTS: tuple[type, ...] = (MotionCommand, TeamMessageOut)
 """Blocks the environment interface reads: what the logic must produce."""
 
 PERCEPTION_PROVIDERS: dict[str, dict[str, str]] = {
     "oracle": {b: "OraclePerception" for b in ("BallPercept", "GoalPercept", "FieldFeaturePercept", "RobotPercept")},
+    "vision": {b: "VisionPerception" for b in ("BallPercept", "GoalPercept", "FieldFeaturePercept", "RobotPercept", "VisionDebug")},
 }
 WORLD_MODEL_PROVIDERS: dict[str, dict[str, str]] = {
     "simple": {b: "SimpleWorldModel" for b in ("RobotPose", "BallModel", "OpponentModel")},
     "ground_truth": {b: "GroundTruthWorldModel" for b in ("RobotPose", "BallModel", "OpponentModel")},
+    "ukf": {"RobotPose": "MultiModelLocalization", "BallModel": "MultiModelLocalization", "LocalizationModels": "MultiModelLocalization",
+            "OpponentModel": "OpponentTracker", "OpponentTracks": "OpponentTracker"},
 }
-NOT_LOGGED: tuple[type, ...] = (GroundTruth,)
-"""Blocks never written to agent logs (ground truth belongs to the field server's log)."""
+MOTION_PROVIDERS: dict[str, dict[str, str]] = {
+    "basic": {"MotionCommand": "BasicMotion"},
+    "engine": {"MotionCommand": "MotionEngine"},
+}
+NOT_LOGGED: tuple[type, ...] = (GroundTruth, CameraImage)
+"""Blocks the runtime does not log each frame: ground truth belongs to the field server's log;
+camera images are logged by the interface at a chosen rate (they are 600 KB each)."""
 
 
 @dataclass
 class AgentConfig:
     perception: str = "oracle"
     world_model: str = "simple"
+    motion: str = "engine"
+    """MotionCommand provider: "engine" (IK walk + kick engine) or "basic"."""
     providers: dict[str, str] = field(default_factory=dict)
     """Extra per-block overrides, block name -> module name."""
     parameters: dict[str, dict] = field(default_factory=dict)
@@ -65,4 +89,6 @@ class AgentConfig:
             raise ValueError(f"unknown perception {self.perception!r} (choose from {', '.join(PERCEPTION_PROVIDERS)})")
         if self.world_model not in WORLD_MODEL_PROVIDERS:
             raise ValueError(f"unknown world model {self.world_model!r} (choose from {', '.join(WORLD_MODEL_PROVIDERS)})")
-        return {**PERCEPTION_PROVIDERS[self.perception], **WORLD_MODEL_PROVIDERS[self.world_model], **self.providers}
+        if self.motion not in MOTION_PROVIDERS:
+            raise ValueError(f"unknown motion {self.motion!r} (choose from {', '.join(MOTION_PROVIDERS)})")
+        return {**PERCEPTION_PROVIDERS[self.perception], **WORLD_MODEL_PROVIDERS[self.world_model], **MOTION_PROVIDERS[self.motion], **self.providers}

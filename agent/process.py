@@ -10,6 +10,9 @@ import time
 
 from agent.config import PERCEPTION_PROVIDERS, WORLD_MODEL_PROVIDERS, AgentConfig
 from agent.framework.scheduler import SchedulerError
+import numpy as np
+
+from agent.interfaces.simulated_camera import SimulatedCamera
 from agent.interfaces.simulator import SimulatorInterface, SimulatorLink
 from agent.memory.blocks import RobotIdentity
 from agent.runtime import AgentRuntime
@@ -17,6 +20,9 @@ from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, Keys, check_endpoint, check_match_id, open_session
 from spl.cliutil import ArgumentParser, fail
+from teamcomm.budget import make_policy
+from teamcomm.channel import TeamChannel
+from teamcomm.netem import add_radio_arguments, radio_config_from_args
 
 
 def parser() -> argparse.ArgumentParser:
@@ -33,6 +39,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--listen", action="append", default=[], help="Zenoh endpoint to listen on (repeatable)")
     p.add_argument("--crash-at-tick", default="", help="fault injection: exit abruptly at this tick (or 'start': before joining)")
     p.add_argument("--frame-timeout", type=float, default=60.0, help="s to wait for a frame before giving up")
+    p.add_argument("--teammates", default="1,2,3,4", help="players of this team taking part (team messages)")
+    p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
+                   help="team messages: fixed 5 Hz rate, the SPL message budget, or no team communication")
+    p.add_argument("--log-images", type=int, default=30, metavar="N", help="log every Nth camera image (0: none; 1: all, for replay)")
+    add_radio_arguments(p)
     return p
 
 
@@ -54,6 +65,16 @@ def command(argv: list[str]) -> int:
     os.makedirs(out_dir, exist_ok=True)
     identity = RobotIdentity(team=args.team, player=args.player, team_number=1 if args.team == "blue" else 2)
     config = AgentConfig(perception=args.perception, world_model=args.world_model)
+    try:
+        teammates = [int(x) for x in args.teammates.split(",") if x.strip()]
+        if any(not 1 <= t <= 4 for t in teammates):
+            raise ValueError
+    except ValueError:
+        return fail(f"spl agent {name}", f"--teammates must list players 1..4, got {args.teammates!r}")
+    try:
+        radio = radio_config_from_args(args, seed=args.seed)
+    except (ValueError, OSError) as exc:
+        return fail(f"spl agent {name}", f"bad radio settings: {exc}")
     install_shutdown()
     recorder = None
     session = None
@@ -61,6 +82,8 @@ def command(argv: list[str]) -> int:
     status = "finished"
     runtime = None
     interface = None
+    team = None
+    team_summary = None
     try:
         recorder = Recorder(os.path.join(out_dir, f"{name}.mcap"), metadata={
             "match_id": args.match_id, "seed": args.seed, "team": args.team, "player": args.player,
@@ -73,8 +96,18 @@ def command(argv: list[str]) -> int:
             return fail("spl agent", f"cannot build the module graph: {exc}")
         recorder.add_metadata("modules", {"order": ",".join(runtime.module_names())})
         session = open_session(Endpoints(listen=args.listen, connect=args.connect))
-        link = SimulatorLink(session, Keys(args.match_id), identity, runtime.needs_truth, args.frame_timeout)
-        interface = SimulatorInterface(runtime, link, args.mode, args.frame_timeout)
+        # the interface's own random streams: the match seed, this robot, then a purpose
+        team_key = 0 if args.team == "blue" else 1
+        camera = None
+        if args.perception == "vision":
+            camera = SimulatedCamera(args.team, args.player, np.random.default_rng(np.random.SeedSequence(args.seed, spawn_key=(team_key, args.player, 900))))
+        team = None
+        if args.team_policy != "off":
+            team = TeamChannel(session, args.match_id, args.team, args.player, radio=radio, policy=make_policy(args.team_policy),
+                               teammates=teammates)
+        link = SimulatorLink(session, Keys(args.match_id), identity, runtime.needs_truth or camera is not None, args.frame_timeout)
+        interface = SimulatorInterface(runtime, link, args.mode, args.frame_timeout, camera=camera, team=team, recorder=recorder,
+                                       image_log_period=args.log_images)
         while interface.run_tick():
             if crash_tick >= 0 and interface.last_tick >= crash_tick:
                 recorder.close()  # the log so far stays readable; the process then dies abruptly
@@ -91,6 +124,9 @@ def command(argv: list[str]) -> int:
             recorder.close()
         if link is not None:
             link.close()
+        if team is not None:
+            team_summary = team.summary()
+            team.close()
         if session is not None:
             try:
                 session.close()
@@ -98,7 +134,8 @@ def command(argv: list[str]) -> int:
                 pass
         if runtime is not None:
             summary = {"agent": name, "frames": runtime.frames, "status": status,
-                       "skipped_frames": interface.skipped_frames if interface else 0, "time": time.time()}
+                       "skipped_frames": interface.skipped_frames if interface else 0, "time": time.time(),
+                       "teamcomm": team_summary}
             with open(os.path.join(out_dir, f"{name}.summary.json"), "w") as fh:
                 json.dump(summary, fh)
     return 0 if status in ("finished", "interrupted") else 1

@@ -17,6 +17,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "agent": ("agent.process", "Run one robot's agent process"),
     "replay": ("logs.replay", "Run a recorded agent log back through the agent's logic"),
     "log-info": ("logs.info", "Summarize an MCAP log: channels, counts, time range"),
+    "accuracy": ("logs.accuracy", "Agents' pose and ball errors against the truth in a match folder"),
     "bench": ("bench.run", "Benchmarks printing JSON figures (match, vision, teamcomm, ...)"),
     "vision": ("agent.vision.tools", "Run vision on a saved frame and print detections"),
     "vision-eval": ("agent.vision.evaluation", "Evaluate vision on rendered scenes against the truth"),

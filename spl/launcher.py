@@ -25,8 +25,27 @@ from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, Endpoints,
 from spl.cliutil import ArgumentParser, fail, non_negative_int, positive_float
 from spl.protocol import MatchStatus
 from spl.records import RecordError, decode
+from teamcomm.netem import add_radio_arguments, radio_config_from_args
+
+
+def radio_argv(args: argparse.Namespace) -> list[str]:
+    """The radio options to hand on to each agent."""
+    out = []
+    if args.loss is not None:
+        out += ["--loss", str(args.loss)]
+    if args.burst is not None:
+        out += ["--burst", args.burst]
+    if args.delay_ms is not None:
+        out += ["--delay-ms", str(args.delay_ms)]
+    if args.jitter_ms is not None:
+        out += ["--jitter-ms", str(args.jitter_ms)]
+    if args.netem is not None:
+        out += ["--netem", os.path.abspath(args.netem)]
+    return out
 
 ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
+DEFAULT_PERCEPTION = "oracle"
+DEFAULT_WORLD_MODEL = "simple"
 AGENT_NICENESS = 15
 """Agents run at a lower CPU priority than the field server and game controller (see ARCHITECTURE.md)."""
 
@@ -38,8 +57,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--halves", type=int, choices=(1, 2), default=2)
     p.add_argument("--ready-seconds", type=float, default=15.0, help="time to walk to kick-off positions (s)")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    p.add_argument("--perception", choices=("oracle",), default="oracle")
-    p.add_argument("--world-model", choices=("simple", "ground_truth"), default="simple")
+    p.add_argument("--perception", choices=("oracle", "vision"), default=DEFAULT_PERCEPTION,
+                   help="percept provider: rendered camera images + vision, or the oracle (fast games)")
+    p.add_argument("--world-model", choices=("ukf", "simple", "ground_truth"), default=DEFAULT_WORLD_MODEL,
+                   help="pose/ball/opponent provider: multi-model UKF, simple filter, or the truth")
+    p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
+                   help="team messages at 5 Hz, under the SPL message budget, or none")
+    p.add_argument("--log-images", type=int, default=30, metavar="N", help="agents log every Nth camera image (0: none, 1: all)")
+    add_radio_arguments(p)
     p.add_argument("--agents", default=",".join(ALL_AGENTS), help="robots taking part (default all eight)")
     p.add_argument("--out", default="runs", help="folder for recordings (default runs/)")
     p.add_argument("--match-id", default=None, help="default: derived from the seed and the time")
@@ -149,10 +174,13 @@ class Launcher:
         for spec in a.crash_agent:
             name, _, tick = spec.partition("@")
             crash[name] = tick
+        radio = radio_argv(a)
         for name in self.agents:
             team, player = name.split("-")
+            mates = ",".join(n.split("-")[1] for n in self.agents if n.startswith(team + "-"))
             argv = ["agent", *common, "--team", team, "--player", player, "--seed", str(a.seed), "--mode", a.mode,
-                    "--perception", a.perception, "--world-model", a.world_model, "--connect", endpoint]
+                    "--perception", a.perception, "--world-model", a.world_model, "--connect", endpoint,
+                    "--teammates", mates, "--team-policy", a.team_policy, "--log-images", str(a.log_images), *radio]
             if name in crash:
                 argv += ["--crash-at-tick", crash[name]]
             # the field server is the critical path of every tick: agents yield the CPU to it
@@ -257,8 +285,10 @@ class Launcher:
             s = self._read(f"{name}.summary.json")
             code = self.procs[name].returncode
             frames = int(field.get("frames_answered", {}).get(name, s.get("frames", 0)))
+            tc = s.get("teamcomm") or {}
             agents[name] = {"frames": frames, "restarts": 0, "exit_code": code,
-                            "crashed": name in field.get("lost_agents", []) or code not in (0, None)}
+                            "crashed": name in field.get("lost_agents", []) or code not in (0, None),
+                            "teamcomm": {k: int(tc.get(k, 0)) for k in ("sent", "delivered", "dropped", "rejected")}}
         logs = {name: os.path.join(self.run_dir, f"{name}.mcap") for name in self.agents}
         logs["field"] = os.path.join(self.run_dir, "field.mcap")
         logs["gamecontroller"] = os.path.join(self.run_dir, "gamecontroller.mcap")
@@ -266,7 +296,7 @@ class Launcher:
         score = gc.get("score", {"blue": 0, "red": 0})
         return {
             "match_id": self.match_id, "seed": self.args.seed, "mode": self.args.mode, "perception": self.args.perception,
-            "world_model": self.args.world_model,
+            "world_model": self.args.world_model, "team_policy": self.args.team_policy,
             "score": {"blue": int(score.get("blue", 0)), "red": int(score.get("red", 0))},
             "goals": field.get("goals", []), "sim_seconds": sim, "wall_seconds": round(wall, 3),
             "real_time_factor": round(sim / wall, 3) if wall > 0 else 0.0, "logs": logs,
@@ -301,6 +331,12 @@ def command(argv: list[str]) -> int:
             raise ValueError(f"port must be 0..65535, got {args.port}")
         if args.ready_seconds < 0:
             raise ValueError(f"ready time must be >= 0, got {args.ready_seconds}")
+        try:
+            radio_config_from_args(args, seed=args.seed)
+        except (ValueError, OSError) as exc:
+            raise ValueError(f"bad radio settings: {exc}") from None
+        if args.log_images < 0:
+            raise ValueError(f"--log-images must be >= 0, got {args.log_images}")
         for spec in args.crash_agent:
             name, sep, tick = spec.partition("@")
             if name not in agents or not sep or not (tick.isdigit() or tick == "start"):

@@ -90,14 +90,20 @@ class Stand(Task):
 
 
 class HeadScan(Task):
-    """Sweep the head left and right, looking at mid distance."""
+    """Sweep near then far: the bottom camera looks at the feet, then the top camera at mid distance."""
 
     def step(self, ctx):
-        period = self.params.get("period", 4.0)
+        period = self.params.get("period", 6.0)
         phase = (ctx.frame.sim_time % period) / period
-        ctx.request.head_yaw = math.radians(100.0) * math.sin(2 * math.pi * phase)
-        ctx.request.head_pitch = math.radians(16.0)
-        ctx.request.camera = "top"
+        req = ctx.request
+        if phase < 1.0 / 3.0:
+            req.camera = "bottom"
+            req.head_pitch = math.radians(22.0)
+            req.head_yaw = math.radians(60.0) * math.sin(2 * math.pi * 3.0 * phase)
+        else:
+            req.camera = "top"
+            req.head_pitch = math.radians(16.0)
+            req.head_yaw = math.radians(100.0) * math.sin(2 * math.pi * 1.5 * (phase - 1.0 / 3.0))
 
 
 class TrackBall(Task):

@@ -17,8 +17,11 @@ import time
 
 import zenoh
 
-from agent.memory.blocks import FrameInfo, GameState, GroundTruth, MotionCommand, RobotIdentity, SensorReadings
+from agent.interfaces.simulated_camera import SimulatedCamera
+from agent.memory.blocks import FrameInfo, GameState, MotionCommand, RobotIdentity, TeamMessageOut
 from agent.runtime import AgentRuntime
+from logs.recorder import Recorder
+from teamcomm.channel import TeamChannel
 from spl.bus import FIELD_SERVER_ROLE, Keys, Waker, agent_role
 from spl.protocol import CommandFrame, SensorFrame, TruthFrame
 from spl.records import RecordError, decode, encode
@@ -117,14 +120,32 @@ def _peek_tick(data: bytes) -> int:
 class SimulatorInterface:
     """Runs an `AgentRuntime` against the simulator, one tick at a time."""
 
-    def __init__(self, runtime: AgentRuntime, link: SimulatorLink, mode: str = "lockstep", frame_timeout: float = 60.0) -> None:
+    def __init__(
+        self,
+        runtime: AgentRuntime,
+        link: SimulatorLink,
+        mode: str = "lockstep",
+        frame_timeout: float = 60.0,
+        camera: SimulatedCamera | None = None,
+        team: TeamChannel | None = None,
+        recorder: Recorder | None = None,
+        image_log_period: int = 0,
+    ) -> None:
         self.runtime = runtime
         self.link = link
         self.mode = mode
         self.frame_timeout = frame_timeout
+        self.camera = camera
+        self.team = team
+        self.recorder = recorder
+        self.image_log_period = image_log_period
+        """Log every Nth camera image (0: none)."""
         self.game_state = GameState()
         self.last_tick = -1
         self.skipped_frames = 0
+        self.camera_name = "top"
+        self.team_ready = team is None
+        self.team_events = 0
 
     def _next_frame(self) -> SensorFrame | None:
         link = self.link
@@ -169,7 +190,7 @@ class SimulatorInterface:
                 self.game_state = gs
                 self.runtime.memory.set(gs)
 
-    def _truth_for(self, tick: int) -> None:
+    def _truth_for(self, tick: int):
         sub = self.link.truth_sub
         data = None
         if self.mode == "lockstep":
@@ -189,8 +210,31 @@ class SimulatorInterface:
                 if sample is None:
                     break
                 data = sample.payload.to_bytes()
-        if data is not None:
-            self.runtime.memory.set(decode(TruthFrame, data).truth)
+        if data is None:
+            return None
+        return decode(TruthFrame, data).truth
+
+    def _team_messages(self, frame: SensorFrame) -> None:
+        """Receive what teammates sent, at the ticks the radio delivers it."""
+        team = self.team
+        if not self.team_ready:
+            # before the first message: the teammates' channels must be up to hear it
+            team.wait_for_teammates(timeout=self.frame_timeout)
+            self.team_ready = True
+        if self.mode == "lockstep":
+            seqs = {p: s for p, s in enumerate(frame.team_sequences, start=1) if p != self.runtime.identity.player}
+            if not team.wait_for(seqs, self.frame_timeout):
+                raise TimeoutError(f"team messages {team.last_wait_missing} never arrived")
+        received, events = team.receive(frame.tick, frame.sim_time)
+        self._log_team_events(events, frame.sim_time)
+        if received.messages or frame.camera_frame:
+            self.runtime.memory.set(received)
+
+    def _log_team_events(self, events, t: float) -> None:
+        self.team_events += len(events)
+        if self.recorder is not None:
+            for ev in events:
+                self.recorder.write("/teamcomm", ev, t)
 
     def run_tick(self) -> bool:
         """Wait for and process one tick; False when the match is over."""
@@ -201,12 +245,28 @@ class SimulatorInterface:
         mem.set(FrameInfo(tick=frame.tick, sim_time=frame.sim_time, camera_frame=frame.camera_frame, camera_index=frame.camera_index))
         mem.set(frame.sensors)
         self._game_state_for(frame.gc_sequence, frame.tick)
-        if self.runtime.needs_truth and frame.camera_frame:
-            self._truth_for(frame.tick)
+        if self.team is not None:
+            self._team_messages(frame)
+        if frame.camera_frame and (self.runtime.needs_truth or self.camera is not None):
+            truth = self._truth_for(frame.tick)
+            if truth is not None:
+                if self.runtime.needs_truth:
+                    mem.set(truth)
+                if self.camera is not None:
+                    image = self.camera.capture(truth, frame.sensors, self.camera_name, frame.camera_index, frame.sim_time)
+                    mem.set(image)
+                    if self.recorder is not None and self.image_log_period > 0 and frame.camera_index % self.image_log_period == 0:
+                        self.recorder.write("/CameraImage", image, frame.sim_time)
         self.runtime.step()
         cmd = mem.get(MotionCommand)
         cmd.tick = frame.tick
-        self.link.send(CommandFrame(tick=frame.tick, command=cmd))
+        self.camera_name = cmd.camera or "top"
+        team_seq = 0
+        if self.team is not None:
+            if mem.has(TeamMessageOut):
+                self._log_team_events(self.team.send(mem.get(TeamMessageOut), frame.tick, frame.sim_time), frame.sim_time)
+            team_seq = self.team.last_sent_seq
+        self.link.send(CommandFrame(tick=frame.tick, command=cmd, team_sequence=team_seq))
         self.last_tick = frame.tick
         return True
 

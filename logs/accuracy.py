@@ -1,0 +1,116 @@
+"""How right were the robots? Agents' logged beliefs against the field server's ground truth.
+
+`spl accuracy RUN_DIR [--json]` pairs each agent's `/RobotPose`, `/BallModel` and `/BallPercept`
+with the `/truth` frames of `field.mcap` at the same simulated time and reports pose error
+(median and 90th percentile, mm and degrees), ball belief error, ball percept ground error, and the
+share of frames each agent saw the ball. Only frames in the playing state are counted when the
+game controller's log is there (robots are carried around by the referee otherwise).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import numpy as np
+
+from logs.reader import LogError, read_records
+from spl.cliutil import ArgumentParser, fail
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def _playing_intervals(run_dir: str) -> list[tuple[float, float]] | None:
+    path = os.path.join(run_dir, "gamecontroller.mcap")
+    if not os.path.exists(path):
+        return None
+    out, start = [], None
+    for t, gs in read_records(path, "/game_state"):
+        if gs.state == "playing" and start is None:
+            start = t
+        elif gs.state != "playing" and start is not None:
+            out.append((start, t))
+            start = None
+    if start is not None:
+        out.append((start, float("inf")))
+    return out
+
+
+def _stats(values: list[float]) -> dict:
+    if not values:
+        return {"n": 0}
+    a = np.asarray(values)
+    return {"n": int(a.size), "median": round(float(np.median(a)), 2), "p90": round(float(np.percentile(a, 90)), 2)}
+
+
+def agent_accuracy(run_dir: str, agent: str, settle: float = 2.0) -> dict:
+    """Errors of one agent's beliefs; `settle` s after each kick-off are skipped (placements)."""
+    truth = {round(t, 3): f.truth for t, f in read_records(os.path.join(run_dir, "field.mcap"), "/truth")}
+    team, player = agent.split("-")
+    player = int(player)
+    log = os.path.join(run_dir, f"{agent}.mcap")
+    playing = _playing_intervals(run_dir)
+
+    def counted(t: float) -> bool:
+        if playing is None:
+            return True
+        return any(a + settle <= t < b for a, b in playing)
+
+    pos_err, ang_err, ball_err, percept_err, seen, frames = [], [], [], [], 0, 0
+    poses = read_records(log, "/RobotPose")
+    balls = dict((round(t, 3), b) for t, b in read_records(log, "/BallModel"))
+    percepts = dict((round(t, 3), b) for t, b in read_records(log, "/BallPercept"))
+    for t, pose in poses:
+        key = round(t, 3)
+        gt = truth.get(key)
+        if gt is None or not counted(t):
+            continue
+        me = next((r for r in gt.robots if r.team == team and r.player == player), None)
+        if me is None or not me.active:
+            continue
+        frames += 1
+        pos_err.append(math.hypot(pose.x - me.x, pose.y - me.y))
+        ang_err.append(abs(math.degrees(_wrap(pose.theta - me.theta))))
+        b = balls.get(key)
+        p = percepts.get(key)
+        if p is not None and p.seen:
+            seen += 1
+            c, s = math.cos(me.theta), math.sin(me.theta)
+            tx, ty = gt.ball_x - me.x, gt.ball_y - me.y
+            rel = (c * tx + s * ty, -s * tx + c * ty)
+            percept_err.append(math.hypot(p.rel_x - rel[0], p.rel_y - rel[1]))
+            if b is not None:
+                ball_err.append(math.hypot(b.x - gt.ball_x, b.y - gt.ball_y))
+    return {
+        "agent": agent, "frames": frames, "ball_seen_fraction": round(seen / frames, 3) if frames else 0.0,
+        "pose_error_mm": _stats(pos_err), "heading_error_deg": _stats(ang_err),
+        "ball_error_mm_while_seen": _stats(ball_err), "ball_percept_error_mm": _stats(percept_err),
+    }
+
+
+def command(argv: list[str]) -> int:
+    p = ArgumentParser(prog="spl accuracy", description="Agents' pose and ball errors against the field server's truth.")
+    p.add_argument("run_dir", help="a match folder (runs/<match-id>)")
+    p.add_argument("--agents", default="", help="comma-separated agents (default: every agent log in the folder)")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args(argv)
+    if not os.path.exists(os.path.join(args.run_dir, "field.mcap")):
+        return fail("spl accuracy", f"{args.run_dir}: no field.mcap (not a match folder?)")
+    agents = [a for a in args.agents.split(",") if a] or sorted(
+        f[:-5] for f in os.listdir(args.run_dir) if f.endswith(".mcap") and f[:-5] not in ("field", "gamecontroller"))
+    try:
+        out = [agent_accuracy(args.run_dir, a) for a in agents]
+    except LogError as exc:
+        return fail("spl accuracy", str(exc), code=1)
+    if args.json:
+        print(json.dumps(out, indent=1))
+        return 0
+    for r in out:
+        pe, he, be = r["pose_error_mm"], r["heading_error_deg"], r["ball_error_mm_while_seen"]
+        print(f"{r['agent']:7s} frames {r['frames']:5d}  pose {pe.get('median', '-')}/{pe.get('p90', '-')} mm  "
+              f"heading {he.get('median', '-')}/{he.get('p90', '-')} deg  ball {be.get('median', '-')}/{be.get('p90', '-')} mm  "
+              f"ball seen {100 * r['ball_seen_fraction']:.0f}%")
+    return 0
