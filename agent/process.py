@@ -8,7 +8,7 @@ import os
 import sys
 import time
 
-from agent.config import PERCEPTION_PROVIDERS, WORLD_MODEL_PROVIDERS, AgentConfig
+from agent.config import MOTION_PROVIDERS, PERCEPTION_PROVIDERS, WORLD_MODEL_PROVIDERS, AgentConfig
 from agent.framework.scheduler import SchedulerError
 import numpy as np
 
@@ -34,6 +34,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--perception", choices=sorted(PERCEPTION_PROVIDERS), default="oracle")
     p.add_argument("--world-model", choices=sorted(WORLD_MODEL_PROVIDERS), default="simple")
+    p.add_argument("--motion", choices=sorted(MOTION_PROVIDERS), default="engine")
     p.add_argument("--out", default="runs", help="folder for this match's logs (default: runs/<match-id>)")
     p.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
     p.add_argument("--listen", action="append", default=[], help="Zenoh endpoint to listen on (repeatable)")
@@ -64,7 +65,7 @@ def command(argv: list[str]) -> int:
     out_dir = os.path.join(args.out, args.match_id) if not os.path.basename(os.path.normpath(args.out)) == args.match_id else args.out
     os.makedirs(out_dir, exist_ok=True)
     identity = RobotIdentity(team=args.team, player=args.player, team_number=1 if args.team == "blue" else 2)
-    config = AgentConfig(perception=args.perception, world_model=args.world_model)
+    config = AgentConfig(perception=args.perception, world_model=args.world_model, motion=args.motion)
     try:
         teammates = [int(x) for x in args.teammates.split(",") if x.strip()]
         if any(not 1 <= t <= 4 for t in teammates):
@@ -87,7 +88,7 @@ def command(argv: list[str]) -> int:
     try:
         recorder = Recorder(os.path.join(out_dir, f"{name}.mcap"), metadata={
             "match_id": args.match_id, "seed": args.seed, "team": args.team, "player": args.player,
-            "perception": args.perception, "world_model": args.world_model, "mode": args.mode,
+            "perception": args.perception, "world_model": args.world_model, "motion": args.motion, "mode": args.mode,
             "software_version": __version__,
         })
         try:

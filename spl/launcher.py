@@ -61,6 +61,8 @@ def parser() -> argparse.ArgumentParser:
                    help="percept provider: rendered camera images + vision, or the oracle (fast games)")
     p.add_argument("--world-model", choices=("ukf", "simple", "ground_truth"), default=DEFAULT_WORLD_MODEL,
                    help="pose/ball/opponent provider: multi-model UKF, simple filter, or the truth")
+    p.add_argument("--motion", choices=("engine", "basic"), default="engine",
+                   help="motion provider: walk + the report's kick engine, or the basic scripted kick")
     p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
                    help="team messages at 5 Hz, under the SPL message budget, or none")
     p.add_argument("--log-images", type=int, default=30, metavar="N", help="agents log every Nth camera image (0: none, 1: all)")
@@ -179,7 +181,7 @@ class Launcher:
             team, player = name.split("-")
             mates = ",".join(n.split("-")[1] for n in self.agents if n.startswith(team + "-"))
             argv = ["agent", *common, "--team", team, "--player", player, "--seed", str(a.seed), "--mode", a.mode,
-                    "--perception", a.perception, "--world-model", a.world_model, "--connect", endpoint,
+                    "--perception", a.perception, "--world-model", a.world_model, "--motion", a.motion, "--connect", endpoint,
                     "--teammates", mates, "--team-policy", a.team_policy, "--log-images", str(a.log_images), *radio]
             if name in crash:
                 argv += ["--crash-at-tick", crash[name]]
@@ -296,7 +298,7 @@ class Launcher:
         score = gc.get("score", {"blue": 0, "red": 0})
         return {
             "match_id": self.match_id, "seed": self.args.seed, "mode": self.args.mode, "perception": self.args.perception,
-            "world_model": self.args.world_model, "team_policy": self.args.team_policy,
+            "world_model": self.args.world_model, "motion": self.args.motion, "team_policy": self.args.team_policy,
             "score": {"blue": int(score.get("blue", 0)), "red": int(score.get("red", 0))},
             "goals": field.get("goals", []), "sim_seconds": sim, "wall_seconds": round(wall, 3),
             "real_time_factor": round(sim / wall, 3) if wall > 0 else 0.0, "logs": logs,

@@ -32,7 +32,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agent.motion.kinematics import FootPose, clamp_to_limits, foot_rotation, get_leg, leg_forward, leg_inverse, set_leg, side_sign
+from agent.motion.kinematics import (
+    FootPose,
+    clamp_to_limits,
+    foot_rotation,
+    get_leg,
+    leg_forward,
+    leg_inverse_free_roll,
+    set_leg,
+    side_sign,
+)
 from spl.nao import NAO, STAND_TORSO_HEIGHT, stand_posture
 
 KICK_STATES: tuple[str, ...] = (
@@ -86,29 +95,34 @@ class KickGeometry:
     ball_radius: float = 32.5
     contact_lift: float = 12.0
     """Sole above the ground when the toe meets the ball."""
-    back_distance_fast: float = 150.0
+    back_distance_fast: float = 165.0
     """Ankle behind the contact point at the back point, for the shortest interpolation time."""
-    back_distance_slow: float = 115.0
+    back_distance_slow: float = 85.0
     """... for the longest interpolation time (shorter wind-up for soft kicks)."""
-    back_lift_fast: float = 78.0
-    back_lift_slow: float = 55.0
+    back_lift_fast: float = 95.0
+    back_lift_slow: float = 40.0
     back_pitch_fast: float = 0.50
     """Foot pitch (toes down) at the back point."""
-    back_pitch_slow: float = 0.35
-    forward_distance: float = 120.0
-    """Ankle beyond the contact point at the forward point."""
-    forward_lift: float = 68.0
+    back_pitch_slow: float = 0.30
+    forward_distance_fast: float = 130.0
+    """Ankle beyond the contact point at the forward point, for the shortest interpolation time."""
+    forward_distance_slow: float = 100.0
+    forward_lift_fast: float = 85.0
+    forward_lift_slow: float = 60.0
+    wind_up_time_fast: float = 0.17
+    """s: interpolation time that gets the *_fast wind-up (the sizes interpolate linearly in time)."""
+    wind_up_time_slow: float = 0.40
     forward_pitch: float = -0.10
-    contact_speed_factor: float = 1.0
-    """Spline tangent at contact relative to the path's chord length (1: natural)."""
+    contact_speed_factor: float = 1.3
+    """Spline tangent at contact relative to the path's chord length (1: natural; more: faster through the ball)."""
     side_inward: float = 20.0
     """Largest inward shift (towards the stance foot) of the swing foot's line from its hip line."""
-    side_outward: float = 40.0
+    side_outward: float = 65.0
     """Largest outward shift of the swing foot's line from its hip line."""
     contact_x_min: float = -45.0
     """Bounds of the ankle's x at contact (mm, torso frame)."""
     contact_x_max: float = 75.0
-    reach_margin: float = 25.0
+    reach_margin: float = 30.0
     """How far (mm) bounding may move the kick line before the ball counts as out of reach."""
     angle_outside: float = math.radians(5.0)
     """Largest kick angle to the outside of the kicking leg."""
@@ -135,13 +149,13 @@ class KickTiming:
     """Check Ball gives up (no ball seen) after this long."""
     ball_frames: int = 3
     """Camera frames averaged for the ball position."""
-    shift_weight: float = 0.45
-    align_1: float = 0.35
-    align_2: float = 0.35
+    shift_weight: float = 0.40
+    align_1: float = 0.30
+    align_2: float = 0.30
     hold_after_kick: float = 0.05
-    move_foot_back: float = 0.40
+    move_foot_back: float = 0.35
     place_foot_down: float = 0.30
-    shift_weight_back: float = 0.45
+    shift_weight_back: float = 0.40
 
 
 @dataclass(frozen=True)
@@ -242,6 +256,36 @@ def bounded_heading(leg: str, heading: float, geometry: KickGeometry) -> float:
     return min(hi, max(lo, heading))
 
 
+@dataclass(frozen=True)
+class WindUp:
+    """Sizes of one kick line (mm, rad): back/forward distances of the ankle from the contact point."""
+
+    back: float
+    back_lift: float
+    back_pitch: float
+    forward: float
+    forward_lift: float
+
+
+def kick_path(contact: np.ndarray, heading: float, shrink: float, wind_up: WindUp, geometry: KickGeometry) -> KickPath:
+    """The spline through the back point, the contact point and the forward point of a kick line."""
+    g, w = geometry, wind_up
+    d = np.array([math.cos(heading), math.sin(heading)])
+    ground = -STAND_TORSO_HEIGHT
+    b_pt = contact - shrink * w.back * d
+    f_pt = contact + shrink * w.forward * d
+    knots = np.array([
+        [b_pt[0], b_pt[1], ground + w.back_lift * shrink, w.back_pitch * shrink],
+        [contact[0], contact[1], ground + g.contact_lift, 0.0],
+        [f_pt[0], f_pt[1], ground + w.forward_lift * shrink, g.forward_pitch],
+    ])
+    return KickPath(knots, heading, g.contact_speed_factor)
+
+
+def path_reachable(side: str, path: KickPath, samples: int = 41) -> bool:
+    return all(leg_inverse_free_roll(side, path.pose(u))[0].valid for u in np.linspace(0.0, 1.0, samples))
+
+
 def plan_kick(ball_x: float, ball_y: float, leg: str, heading: float, distance: float, interpolation_time: float,
               model: KickDistanceModel, geometry: KickGeometry = KickGeometry()) -> tuple[KickPlan | None, str]:
     """The kick line for a ball at (ball_x, ball_y) (mm, robot-relative); (None, reason) when out of reach."""
@@ -263,23 +307,21 @@ def plan_kick(ball_x: float, ball_y: float, leg: str, heading: float, distance: 
     along_shift = float(moved @ d)
     if abs(side_shift) > g.reach_margin or abs(along_shift) > g.reach_margin:
         return None, f"ball out of reach (line moved {side_shift:+.0f} mm sideways, {along_shift:+.0f} mm along)"
-    span = max(1e-6, model.t_max - model.t_min)
-    slow = min(1.0, max(0.0, (interpolation_time - model.t_min) / span))
-    back = g.back_distance_fast + slow * (g.back_distance_slow - g.back_distance_fast)
-    back_lift = g.back_lift_fast + slow * (g.back_lift_slow - g.back_lift_fast)
-    back_pitch = g.back_pitch_fast + slow * (g.back_pitch_slow - g.back_pitch_fast)
-    ground = -STAND_TORSO_HEIGHT
+    span = max(1e-6, g.wind_up_time_slow - g.wind_up_time_fast)
+    slow = min(1.0, max(0.0, (interpolation_time - g.wind_up_time_fast) / span))
+    wind_up = WindUp(
+        back=g.back_distance_fast + slow * (g.back_distance_slow - g.back_distance_fast),
+        back_lift=g.back_lift_fast + slow * (g.back_lift_slow - g.back_lift_fast),
+        back_pitch=g.back_pitch_fast + slow * (g.back_pitch_slow - g.back_pitch_fast),
+        forward=g.forward_distance_fast + slow * (g.forward_distance_slow - g.forward_distance_fast),
+        forward_lift=g.forward_lift_fast + slow * (g.forward_lift_slow - g.forward_lift_fast),
+    )
     for k in g.shrink_steps:
-        b_pt = contact - k * back * d
-        f_pt = contact + k * g.forward_distance * d
-        knots = np.array([
-            [b_pt[0], b_pt[1], ground + back_lift * k, back_pitch * k],
-            [contact[0], contact[1], ground + g.contact_lift, 0.0],
-            [f_pt[0], f_pt[1], ground + g.forward_lift * k, g.forward_pitch],
-        ])
-        path = KickPath(knots, heading, g.contact_speed_factor)
-        if all(leg_inverse(side, path.pose(u)).valid for u in np.linspace(0.0, 1.0, 41)):
-            return KickPlan(leg, heading, distance, interpolation_time, (ball_x, ball_y), path, k, side_shift), ""
+        path = kick_path(contact, heading, k, wind_up, g)
+        if path_reachable(side, path):
+            # a shrunken path keeps its foot speed with a proportionally shorter swing (within the bounds)
+            t_kick = min(model.t_max, max(model.t_min, interpolation_time * k))
+            return KickPlan(leg, heading, distance, t_kick, (ball_x, ball_y), path, k, side_shift), ""
     return None, "ball out of reach (no reachable kick path)"
 
 
@@ -426,7 +468,7 @@ class KickEngine:
     def _joint_targets(self) -> list[float]:
         q = list(self.stand)
         for side, pose in self._feet.items():
-            sol = leg_inverse(side, pose)
+            sol, _ = leg_inverse_free_roll(side, pose)
             set_leg(q, side, clamp_to_limits(side, sol.angles))
         return q
 

@@ -1,0 +1,1 @@
+"""Data shipped with the motion package: the calibrated kick distance model."""

@@ -1,0 +1,129 @@
+"""The motion engine: the IK walk, head control and the report's kick engine, every 10 ms tick.
+
+Provides `MotionCommand` on the motion thread. Walk speeds are limited (2011 walk limits and
+acceleration limits) and sent to the body, whose walk model moves the robot; the legs step
+through the inverse kinematics. Head targets from `MotionRequest` are followed at the joint speed
+limits. A rising `MotionRequest.kick` starts the kick state machine (`agent.motion.kick_engine`),
+which stops the walk, fixes the head during Check Ball and takes the ball position from the
+camera frames' `BallPercept`; `MotionCommand.kick_active` is set for the whole kick. While the
+robot is fallen nothing walks or kicks (a running kick is aborted).
+
+The calibrated kick distance model is read once, in the constructor, from `model_path`.
+"""
+
+from __future__ import annotations
+
+import math
+
+from agent.framework.module import MOTION, Module
+from agent.memory.blocks import BallPercept, FrameInfo, MotionCommand, MotionRequest, SensorReadings
+from agent.motion.head import HeadController, look_at
+from agent.motion.kick_engine import (
+    DEFAULT_MODEL_PATH,
+    BallObservation,
+    KickDistanceModel,
+    KickEngine,
+    KickGeometry,
+    KickRequest,
+    KickTiming,
+)
+from agent.motion.walk import GaitParameters, WalkGait, WalkLimits
+from spl.nao import JOINT_INDEX
+
+TICK = 0.01
+"""s per motion tick."""
+
+KICK_SPOT = (150.0, 0.0)
+"""mm: the point straight ahead the head looks at during Check Ball."""
+
+
+class MotionEngine(Module):
+    requires = (FrameInfo, SensorReadings)
+    uses = (MotionRequest, BallPercept)
+    provides = (MotionCommand,)
+    thread = MOTION
+    parameters = {
+        "step_duration": GaitParameters.step_duration,
+        "step_height": GaitParameters.step_height,
+        "max_vx": WalkLimits.max_vx,
+        "max_vx_back": WalkLimits.max_vx_back,
+        "max_vy": WalkLimits.max_vy,
+        "max_omega": WalkLimits.max_omega,
+        "acc_x": WalkLimits.acc_x,
+        "acc_y": WalkLimits.acc_y,
+        "acc_omega": WalkLimits.acc_omega,
+        "kick_model_path": DEFAULT_MODEL_PATH,
+        "kick_default_distance": 2000.0,  # mm, when a request names no distance
+    }
+
+    def __init__(self, memory, rng, params=None, model: KickDistanceModel | None = None,
+                 geometry: KickGeometry | None = None, timing: KickTiming | None = None):
+        super().__init__(memory, rng, params)
+        p = self.params
+        limits = WalkLimits(p["max_vx"], p["max_vx_back"], p["max_vy"], p["max_omega"], p["acc_x"], p["acc_y"], p["acc_omega"])
+        self.walk = WalkGait(limits, GaitParameters(step_duration=p["step_duration"], step_height=p["step_height"]))
+        self.model = model or KickDistanceModel.load(p["kick_model_path"])
+        self.kick = KickEngine(self.model, geometry or KickGeometry(), timing or KickTiming(),
+                               check_ball_head=look_at(*KICK_SPOT, 0.0, camera="bottom"))
+        self.head = HeadController()
+        self.prev_kick_request = False
+        self.last_camera_index = -1
+
+    def _fresh_ball(self, frame: FrameInfo) -> BallObservation | None:
+        """The ball of this tick's camera frame, when one arrived and saw it."""
+        if not frame.camera_frame or frame.camera_index == self.last_camera_index:
+            return None
+        self.last_camera_index = frame.camera_index
+        percept = self.memory.get(BallPercept)
+        if not percept.seen:
+            return None
+        return BallObservation(percept.rel_x, percept.rel_y)
+
+    def update(self) -> None:
+        m = self.memory
+        req = m.get(MotionRequest)
+        sensors = m.get(SensorReadings)
+        frame = m.get(FrameInfo)
+        ball = self._fresh_ball(frame)
+
+        rising = req.kick and not self.prev_kick_request
+        self.prev_kick_request = req.kick
+        if sensors.fallen:
+            self.kick.abort("fallen")
+        elif rising and not self.kick.active:
+            distance = req.kick_distance if req.kick_distance > 0 else self.params["kick_default_distance"]
+            self.kick.start(KickRequest(leg=req.kick_leg, heading=req.kick_heading, distance=distance))
+
+        camera = req.camera or "top"
+        vx = vy = om = 0.0
+        if self.kick.active:
+            out = self.kick.step(TICK, ball)
+            self.walk.reset()
+            kicking = out.active
+            q = out.joint_targets or list(self.walk.stand)
+            head_target = out.head_fixed or (req.head_yaw, req.head_pitch)
+            camera = out.camera or camera
+        else:
+            kicking = False
+            walk_request = (0.0, 0.0, 0.0) if (req.stand or sensors.fallen) else (req.walk_vx, req.walk_vy, req.walk_omega)
+            (vx, vy, om), q = self.walk.step(TICK, *walk_request)
+            head_target = (req.head_yaw, req.head_pitch)
+        yaw, pitch = self.head.step(TICK, *head_target)
+        q[JOINT_INDEX["HeadYaw"]] = yaw
+        q[JOINT_INDEX["HeadPitch"]] = pitch
+        m.set(MotionCommand(tick=frame.tick, walk_vx=vx, walk_vy=vy, walk_omega=om, joint_targets=q,
+                            kick_active=kicking, camera=camera))
+
+    @property
+    def kick_state(self) -> str:
+        return self.kick.state
+
+    @property
+    def last_kick(self):
+        """The record of the last finished or aborted kick."""
+        return self.kick.last_record
+
+
+def requested_heading_error(achieved: float, requested: float) -> float:
+    """Smallest signed angle from requested to achieved (rad)."""
+    return (achieved - requested + math.pi) % (2.0 * math.pi) - math.pi
