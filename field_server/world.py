@@ -15,9 +15,35 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import contextlib
+import os
+import sys
+
 import numpy as np
-import pybullet
-from pybullet_utils import bullet_client
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """PyBullet prints banners on the process's stdout from C; keep stdout clean for JSON output."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError):
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+with _quiet_stdout():
+    import pybullet
+    from pybullet_utils import bullet_client
 
 from agent.memory.blocks import GroundTruth, RobotState, SensorReadings
 from field_server.robot_model import urdf_path
@@ -117,7 +143,8 @@ class FieldWorld:
         self.geometry = geometry
         self.settings = settings or PhysicsSettings()
         self.rng = rng
-        self.p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        with _quiet_stdout():
+            self.p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
         p = self.p
         p.setGravity(0, 0, -9.81)
         p.setPhysicsEngineParameter(

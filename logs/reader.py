@@ -96,7 +96,7 @@ def iter_messages(path: str, topics: list[str] | None = None) -> Iterator[LogMes
                         yield LogMessage(topic, schemas.get(sid, ""), rec.log_time / 1e9, rec.data)
         except (McapError, ValueError, EOFError) as exc:
             if n == 0 and not channels:
-                raise LogError(f"{path}: not a readable MCAP file ({exc})") from None
+                raise LogError(f"{path}: not a readable MCAP file ({exc or type(exc).__name__})") from None
             # a truncated file: everything before the damage has been returned
 
 

@@ -31,6 +31,14 @@ KICK_SPOT_X = 145.0
 """mm: ball distance in front of the torso where the kicking foot meets it."""
 FOOT_Y = 50.0
 """mm: lateral offset of each foot's centre."""
+KICK_REACH_X = (120.0, 215.0)
+"""mm: ball distances in front of the torso the kick engine reaches."""
+KICK_REACH_Y = (15.0, 105.0)
+"""mm: ball offsets to the side of the torso the kick engine reaches (either foot)."""
+KICK_ANGLE_INSIDE = math.radians(-25.0)
+"""rad: a left-foot kick can go this far to the right (inside), and mirrored for the right foot."""
+KICK_ANGLE_OUTSIDE = math.radians(4.0)
+"""rad: ... and this far to the outside."""
 
 
 def wrap(a: float) -> float:
@@ -172,10 +180,15 @@ class ApproachAndKick(Task):
                 return None
             foot = FOOT_Y if rby > 0 else -FOOT_Y
             ex, ey = rbx - KICK_SPOT_X, rby - foot
-            if abs(ex) < 20.0 and abs(ey) < 15.0 and abs(heading_err) < 0.2:
+            # the kick engine takes the ball anywhere in front of a foot and kicks 30 deg inside to
+            # 5 deg outside of the kicking leg: take the first kick that points at the target
+            leg = "left" if foot > 0 else "right"
+            lo, hi = (KICK_ANGLE_INSIDE, KICK_ANGLE_OUTSIDE) if leg == "left" else (-KICK_ANGLE_OUTSIDE, -KICK_ANGLE_INSIDE)
+            in_reach = KICK_REACH_X[0] <= rbx <= KICK_REACH_X[1] and KICK_REACH_Y[0] <= abs(rby) <= KICK_REACH_Y[1]
+            if in_reach and lo <= heading_err <= hi:
                 req.kick = True
-                req.kick_leg = "left" if foot > 0 else "right"
-                req.kick_heading = 0.0
+                req.kick_leg = leg
+                req.kick_heading = heading_err
                 req.kick_distance = min(3500.0, math.hypot(tx - bx, ty - by))
                 req.walk_vx = req.walk_vy = req.walk_omega = 0.0
                 self.phase = "kick"

@@ -23,7 +23,7 @@ from agent.memory.blocks import (
     GoalPostPercept,
     GroundTruth,
     IntersectionPercept,
-    MotionRequest,
+    MotionCommand,
     RobotIdentity,
     RobotPercept,
     SeenRobot,
@@ -123,7 +123,7 @@ class OraclePerception(Module):
     """Percepts from ground truth with field-of-view limits, misses and noise."""
 
     requires = (GroundTruth, RobotIdentity, FrameInfo, SensorReadings)
-    uses = (MotionRequest,)
+    uses = (MotionCommand,)
     provides = (BallPercept, GoalPercept, FieldFeaturePercept, RobotPercept)
     thread = COGNITION
     parameters = {
@@ -170,7 +170,7 @@ class OraclePerception(Module):
                 self.memory.set(t())
             return
         p = self.params
-        camera = self.memory.get(MotionRequest).camera or "top"
+        camera = self.memory.get(MotionCommand).camera or "top"  # the camera streaming this frame
         yaw = sensors.joint_angles[JOINT_INDEX["HeadYaw"]]
         pitch = sensors.joint_angles[JOINT_INDEX["HeadPitch"]]
         h = sensors.torso_height

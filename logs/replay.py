@@ -1,0 +1,164 @@
+"""`spl replay LOG`: run a recorded agent log back through the robot's logic.
+
+The log replay interface fills memory from the log, tick by tick, with what the environment
+interface wrote during the match (frame info, sensor readings, game state, team messages) and,
+by default, the percepts (ball, goals, field features, robots) — the report's "a log of percepts
+alone regenerates the rest". The configured modules then run exactly as in the match. With the
+configuration of the recording (read from the log's metadata) the regenerated commands must equal
+the recorded ones; with another configuration (`--world-model ukf`, ...) the differences show
+what the change does. `--from images` re-runs vision too, from camera images logged at every
+frame (`spl match --log-images 1`).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass, field
+
+from agent.config import INTERFACE_BLOCKS, AgentConfig
+from agent.memory.blocks import (
+    BallPercept,
+    FieldFeaturePercept,
+    FrameInfo,
+    GoalPercept,
+    MotionCommand,
+    RobotIdentity,
+    RobotPercept,
+)
+from agent.memory.vision_blocks import CameraImage
+from agent.runtime import AgentRuntime
+from logs.reader import LogError, iter_messages, read_metadata
+from logs.recorder import Recorder
+from spl.cliutil import ArgumentParser, fail
+from spl.records import RecordError, record_type, to_dict
+
+PERCEPT_BLOCKS = (BallPercept, GoalPercept, FieldFeaturePercept, RobotPercept)
+
+
+@dataclass
+class ReplayReport:
+    ticks: int = 0
+    compared: int = 0
+    identical: int = 0
+    first_difference: dict = field(default_factory=dict)
+    modules: list[str] = field(default_factory=list)
+    source: str = "percepts"
+
+    def as_dict(self) -> dict:
+        return {"ticks": self.ticks, "commands_compared": self.compared, "commands_identical": self.identical,
+                "first_difference": self.first_difference, "modules": self.modules, "source": self.source}
+
+
+def _diff(a: dict, b: dict, tol: float = 0.0) -> dict:
+    out = {}
+    for k in a:
+        x, y = a[k], b.get(k)
+        if isinstance(x, list) and isinstance(y, list) and len(x) == len(y) and all(isinstance(v, (int, float)) for v in x + y):
+            worst = max((abs(p - q) for p, q in zip(x, y)), default=0.0)
+            if worst > tol:
+                out[k] = f"max difference {worst:.6g}"
+        elif x != y and not (isinstance(x, (int, float)) and isinstance(y, (int, float)) and abs(x - y) <= tol):
+            out[k] = {"recorded": y, "replayed": x}
+    return out
+
+
+def replay(path: str, source: str = "percepts", overrides: dict | None = None, out: str | None = None) -> ReplayReport:
+    meta = read_metadata(path).get("match", {})
+    if "team" not in meta:
+        raise LogError(f"{path}: not an agent log (no team in its metadata)")
+    identity = RobotIdentity(team=meta["team"], player=int(meta["player"]), team_number=1 if meta["team"] == "blue" else 2)
+    overrides = overrides or {}
+    config = AgentConfig(
+        perception=overrides.get("perception", meta.get("perception", "oracle")),
+        world_model=overrides.get("world_model", meta.get("world_model", "simple")),
+        motion=overrides.get("motion", meta.get("motion", "engine")),
+    )
+    seed = int(meta.get("seed", 0))
+    if source == "percepts":
+        inputs = tuple(b for b in INTERFACE_BLOCKS if b is not CameraImage) + PERCEPT_BLOCKS
+    elif source == "images":
+        inputs = INTERFACE_BLOCKS
+        if config.perception != "vision":
+            config.perception = "vision"
+    else:
+        raise ValueError(f"unknown replay source {source!r} (percepts or images)")
+    input_names = {b.__name__ for b in inputs}
+    recorder = Recorder(out, metadata={**meta, "replay_of": path, "replay_source": source}) if out else None
+    runtime = AgentRuntime(identity, config, seed, recorder, interface_blocks=inputs)
+    report = ReplayReport(modules=runtime.module_names(), source=source)
+    mem = runtime.memory
+    recorded_cmd: dict | None = None
+    pending = False
+
+    def finish_tick() -> None:
+        nonlocal recorded_cmd
+        runtime.step()
+        report.ticks += 1
+        if recorded_cmd is not None:
+            replayed = to_dict(mem.get(MotionCommand))
+            report.compared += 1
+            d = _diff(replayed, recorded_cmd)
+            if not d:
+                report.identical += 1
+            elif not report.first_difference:
+                report.first_difference = {"tick": recorded_cmd.get("tick"), "fields": d}
+        recorded_cmd = None
+
+    try:
+        for m in iter_messages(path):
+            name = m.topic.lstrip("/")
+            if name == "FrameInfo":
+                if pending:
+                    finish_tick()
+                pending = True
+            if name == "MotionCommand":
+                recorded_cmd = m.json()
+                continue
+            if name in input_names and name != "RobotIdentity":
+                try:
+                    block = m.record()
+                except RecordError as exc:
+                    raise LogError(f"{path}: bad {name} at {m.sim_time:.3f}s ({exc})") from None
+                if source == "images" and name == "CameraImage" and not block.data:
+                    continue
+                mem.set(block)
+            elif name not in input_names:
+                try:
+                    record_type(m.schema)
+                except RecordError:
+                    pass
+        if pending:
+            finish_tick()
+    finally:
+        if recorder is not None:
+            recorder.close()
+    return report
+
+
+def command(argv: list[str]) -> int:
+    p = ArgumentParser(prog="spl replay", description="Run a recorded agent log back through the robot's logic.")
+    p.add_argument("log", help="an agent's MCAP file (runs/<match>/<team>-<player>.mcap)")
+    p.add_argument("--from", dest="source", choices=("percepts", "images"), default="percepts",
+                   help="feed the logged percepts (default), or the logged camera images (needs --log-images 1)")
+    p.add_argument("--world-model", choices=("simple", "ukf", "ground_truth"), default=None, help="replay with another world model")
+    p.add_argument("--motion", choices=("engine", "basic"), default=None)
+    p.add_argument("--out", default=None, help="write the regenerated blocks to this MCAP file")
+    p.add_argument("--json", action="store_true")
+    args = p.parse_args(argv)
+    overrides = {k: v for k, v in (("world_model", args.world_model), ("motion", args.motion)) if v}
+    try:
+        report = replay(args.log, args.source, overrides, args.out)
+    except LogError as exc:
+        return fail("spl replay", str(exc), code=1)
+    except ValueError as exc:
+        return fail("spl replay", str(exc))
+    d = report.as_dict()
+    if args.json:
+        print(json.dumps(d, indent=1))
+    else:
+        print(f"replayed {d['ticks']} ticks through {', '.join(d['modules'])} (from {d['source']})")
+        print(f"  motion commands identical to the recording: {d['commands_identical']} of {d['commands_compared']}")
+        if d["first_difference"]:
+            print(f"  first difference at tick {d['first_difference']['tick']}: {json.dumps(d['first_difference']['fields'])[:300]}", file=sys.stdout)
+    return 0
