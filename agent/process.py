@@ -44,8 +44,26 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
                    help="team messages: fixed 5 Hz rate, the SPL message budget, or no team communication")
     p.add_argument("--log-images", type=int, default=30, metavar="N", help="log every Nth camera image (0: none; 1: all, for replay)")
+    p.add_argument("--param", action="append", default=[], metavar="MODULE.NAME=VALUE",
+                   help="override a module parameter, e.g. OraclePerception.robot_rate=0 (repeatable)")
     add_radio_arguments(p)
     return p
+
+
+def parse_params(specs: list[str]) -> dict[str, dict]:
+    """MODULE.NAME=VALUE items (VALUE as JSON, else a string) -> {module: {name: value}}."""
+    out: dict[str, dict] = {}
+    for spec in specs:
+        key, sep, value = spec.partition("=")
+        module, dot, name = key.partition(".")
+        if not sep or not dot or not module or not name:
+            raise ValueError(f"bad --param {spec!r} (expected MODULE.NAME=VALUE)")
+        try:
+            v = json.loads(value)
+        except ValueError:
+            v = value
+        out.setdefault(module, {})[name] = v
+    return out
 
 
 def command(argv: list[str]) -> int:
@@ -65,7 +83,11 @@ def command(argv: list[str]) -> int:
     out_dir = os.path.join(args.out, args.match_id) if not os.path.basename(os.path.normpath(args.out)) == args.match_id else args.out
     os.makedirs(out_dir, exist_ok=True)
     identity = RobotIdentity(team=args.team, player=args.player, team_number=1 if args.team == "blue" else 2)
-    config = AgentConfig(perception=args.perception, world_model=args.world_model, motion=args.motion)
+    try:
+        params = parse_params(args.param)
+    except ValueError as exc:
+        return fail(f"spl agent {name}", str(exc))
+    config = AgentConfig(perception=args.perception, world_model=args.world_model, motion=args.motion, parameters=params)
     try:
         teammates = [int(x) for x in args.teammates.split(",") if x.strip()]
         if any(not 1 <= t <= 4 for t in teammates):
@@ -95,7 +117,12 @@ def command(argv: list[str]) -> int:
             runtime = AgentRuntime(identity, config, args.seed, recorder)
         except (SchedulerError, ValueError) as exc:
             return fail("spl agent", f"cannot build the module graph: {exc}")
+        unknown = sorted(set(params) - set(runtime.module_names()))
+        if unknown:
+            return fail("spl agent", f"--param names module(s) not in this configuration: {', '.join(unknown)}")
         recorder.add_metadata("modules", {"order": ",".join(runtime.module_names())})
+        if params:
+            recorder.add_metadata("parameters", {"overrides": json.dumps(params, sort_keys=True)})
         session = open_session(Endpoints(listen=args.listen, connect=args.connect))
         # the interface's own random streams: the match seed, this robot, then a purpose
         team_key = 0 if args.team == "blue" else 1

@@ -66,6 +66,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
                    help="team messages at 5 Hz, under the SPL message budget, or none")
     p.add_argument("--log-images", type=int, default=30, metavar="N", help="agents log every Nth camera image (0: none, 1: all)")
+    p.add_argument("--agent-param", action="append", default=[], metavar="ROBOT:MODULE.NAME=VALUE",
+                   help="override a module parameter of one robot, e.g. blue-4:OraclePerception.robot_rate=0 (repeatable)")
     add_radio_arguments(p)
     p.add_argument("--agents", default=",".join(ALL_AGENTS), help="robots taking part (default all eight)")
     p.add_argument("--out", default="runs", help="folder for recordings (default runs/)")
@@ -185,6 +187,10 @@ class Launcher:
                     "--teammates", mates, "--team-policy", a.team_policy, "--log-images", str(a.log_images), *radio]
             if name in crash:
                 argv += ["--crash-at-tick", crash[name]]
+            for spec in a.agent_param:
+                robot, _, item = spec.partition(":")
+                if robot == name:
+                    argv += ["--param", item]
             # the field server is the critical path of every tick: agents yield the CPU to it
             self._spawn(name, argv, nice=AGENT_NICENESS)
         roles = {FIELD_SERVER_ROLE: "field-server", GAMECONTROLLER_ROLE: "gamecontroller"}
@@ -339,6 +345,10 @@ def command(argv: list[str]) -> int:
             raise ValueError(f"bad radio settings: {exc}") from None
         if args.log_images < 0:
             raise ValueError(f"--log-images must be >= 0, got {args.log_images}")
+        for spec in args.agent_param:
+            robot, sep, item = spec.partition(":")
+            if robot not in agents or not sep or "=" not in item or "." not in item.partition("=")[0]:
+                raise ValueError(f"bad --agent-param {spec!r} (expected ROBOT:MODULE.NAME=VALUE with a robot taking part)")
         for spec in args.crash_agent:
             name, sep, tick = spec.partition("@")
             if name not in agents or not sep or not (tick.isdigit() or tick == "start"):

@@ -18,7 +18,7 @@ import time
 import zenoh
 
 from agent.interfaces.simulated_camera import SimulatedCamera
-from agent.memory.blocks import FrameInfo, GameState, MotionCommand, RobotIdentity, TeamMessageOut
+from agent.memory.blocks import FrameInfo, GameState, MotionCommand, RobotIdentity, TeamMessageOut, TeamMessagesIn
 from agent.runtime import AgentRuntime
 from logs.recorder import Recorder
 from teamcomm.channel import TeamChannel
@@ -146,6 +146,7 @@ class SimulatorInterface:
         self.camera_name = "top"
         self.team_ready = team is None
         self.team_events = 0
+        self.team_pending: list = []
 
     def _next_frame(self) -> SensorFrame | None:
         link = self.link
@@ -227,8 +228,11 @@ class SimulatorInterface:
                 raise TimeoutError(f"team messages {team.last_wait_missing} never arrived")
         received, events = team.receive(frame.tick, frame.sim_time)
         self._log_team_events(events, frame.sim_time)
-        if received.messages or frame.camera_frame:
-            self.runtime.memory.set(received)
+        # cognition runs on camera frames: it gets every message delivered since the last one
+        self.team_pending.extend(received.messages)
+        if frame.camera_frame:
+            self.runtime.memory.set(TeamMessagesIn(messages=self.team_pending, latest=received.latest))
+            self.team_pending = []
 
     def _log_team_events(self, events, t: float) -> None:
         self.team_events += len(events)

@@ -67,9 +67,8 @@ def ball_candidates(blob_sets: list[Blobs], margin: float = 4.0) -> list[tuple[f
     """Union-find over orange blobs: boxes (u0, v0, u1, v1, runs) of the merged candidates."""
     boxes = []
     for blobs in blob_sets:
-        for i in range(len(blobs)):
-            if blobs.colour[i] == Colour.ORANGE:
-                boxes.append((*blobs.bbox_image(i), int(blobs.n_runs[i])))
+        for i in np.flatnonzero(blobs.colour == int(Colour.ORANGE)).tolist():
+            boxes.append((*blobs.bbox_image(i), int(blobs.n_runs[i])))
     if not boxes:
         return []
     uf = UnionFind(len(boxes))

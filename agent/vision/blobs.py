@@ -145,8 +145,20 @@ class Blobs:
 
     def points(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """Run centres (x, y) of blob i, in blob coordinates."""
-        s = self.run_slice(i)
-        return self.runs.x[s].astype(float), self.runs.y_centre[s]
+        r = self.runs
+        a, b = int(self.offsets[i]), int(self.offsets[i + 1])
+        ss = r.sample_step
+        x = (r.line[a:b] * r.line_step).astype(float)
+        y = (r.start[a:b] * ss + (r.end[a:b] * ss + (ss - 1))) * 0.5
+        return x, y
+
+    def centres_image(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Image (u, v) centres of the pixel boxes (`bbox_image`) of blobs `idx`."""
+        step = self.runs.line_step
+        x0, x1 = self.x_min[idx].astype(float), self.x_max[idx].astype(float) + step - 1
+        y0, y1 = self.y_min[idx].astype(float), self.y_max[idx].astype(float)
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        return (cx, cy) if self.from_vertical_runs else (cy, cx)
 
     def to_image(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Blob coordinates to image (u, v)."""

@@ -347,13 +347,11 @@ def detect_field_features(camera: CameraModel, blob_sets: list[Blobs], p: Featur
     for blobs in blob_sets:
         idx = np.flatnonzero(blobs.colour == Colour.WHITE)
         if exclude and len(idx):
-            keep = []
-            for i in idx.tolist():
-                u0, v0, u1, v1 = blobs.bbox_image(i)
-                cu, cv = (u0 + u1) / 2, (v0 + v1) / 2
-                if not any(a <= cu <= c and b <= cv <= d for (a, b, c, d) in exclude):
-                    keep.append(i)
-            idx = np.array(keep, dtype=np.int64)
+            cu, cv = blobs.centres_image(idx)
+            inside = np.zeros(len(idx), dtype=bool)
+            for (a, b, c, d) in exclude:
+                inside |= (a <= cu) & (cu <= c) & (b <= cv) & (cv <= d)
+            idx = idx[~inside].astype(np.int64)
         if len(idx):
             segs.extend(find_segments(blobs, idx, p.segment))
     detections = []

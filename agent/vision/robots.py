@@ -32,6 +32,10 @@ class RobotParams:
     """From the visible front of the feet to the robot's centre (mm)."""
 
 
+_GREEN = int(Colour.GREEN)
+_WHITE = int(Colour.WHITE)
+
+
 def detect_robots(camera: CameraModel, horizontal_blobs: Blobs, grid: np.ndarray, row_step: int, col_step: int,
                   p: RobotParams) -> list[RobotDetection]:
     boxes: list[list] = []
@@ -68,8 +72,8 @@ def detect_robots(camera: CameraModel, horizontal_blobs: Blobs, grid: np.ndarray
         h_rows = max(2, int(round(1.5 * band_h / row_step)))
         above = grid[max(0, r_top - h_rows): r_top, c0:c1]
         below = grid[r_bot: r_bot + h_rows, c0:c1]
-        white_above = float((above == Colour.WHITE).mean()) if above.size else 0.0
-        white_below = float((below == Colour.WHITE).mean()) if below.size else 0.0
+        white_above = float((above == _WHITE).mean()) if above.size else 0.0
+        white_below = float((below == _WHITE).mean()) if below.size else 0.0
         cut_top = r_top <= 1
         cut_bottom = r_bot >= n_rows - 1
         if not ((white_above >= p.min_white_above or cut_top) and (white_below >= p.min_white_below or cut_bottom)):
@@ -77,17 +81,19 @@ def detect_robots(camera: CameraModel, horizontal_blobs: Blobs, grid: np.ndarray
         # feet: per column, the lowest non-green sample before the green resumes under the robot
         max_rows = int(round(9 * band_h / row_step)) + 4
         feet_row = -1
-        for c in range(c0, c1):
-            col = grid[r_bot: min(n_rows, r_bot + max_rows), c]
-            if len(col) < 3:
-                continue
-            green = col == Colour.GREEN
-            white_before = np.cumsum(col == Colour.WHITE) > 0
-            resumes = np.flatnonzero(green[1:-1] & green[2:] & white_before[:-2]) + 1
-            if len(resumes):
-                body = np.flatnonzero(~green[: resumes[0]])
-                if len(body):
-                    feet_row = max(feet_row, r_bot + int(body[-1]))
+        win = grid[r_bot: min(n_rows, r_bot + max_rows), c0:c1]  # all columns at once
+        if len(win) >= 3 and win.shape[1] > 0:
+            green = win == _GREEN
+            white_before = np.cumsum(win == _WHITE, axis=0) > 0
+            resume = green[1:-1] & green[2:] & white_before[:-2]  # row i + 1 resumes the green
+            has = resume.any(axis=0)
+            if has.any():
+                first = np.argmax(resume, axis=0) + 1  # first resuming row per column
+                rows = np.arange(len(win))[:, None]
+                body = np.where(~green & (rows < first[None, :]), rows, -1).max(axis=0)
+                body = body[has]
+                if (body >= 0).any():
+                    feet_row = r_bot + int(body.max())
         u = (u0 + u1) / 2.0
         # the band on the plane at its height: a second, coarser estimate
         band_xy, band_ok = camera.image_to_plane(np.array([[u, (v0 + v1) / 2.0]]), p.band_height)

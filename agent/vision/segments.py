@@ -107,6 +107,7 @@ def find_segments(blobs: Blobs, indices: list[int] | np.ndarray, params: Segment
     removed: set[int] = set()
     order = {b: k for k, b in enumerate(idx)}
     segments: list[LineSegment] = []
+    max_gap, tol, gap_tol, slope_tol = p.max_gap, p.tolerance, p.gap_tolerance, p.slope_tolerance
 
     def matches(curve: Parabola, end_x: float, j: int) -> bool:
         gap = xs[j] - end_x
@@ -127,13 +128,19 @@ def find_segments(blobs: Blobs, indices: list[int] | np.ndarray, params: Segment
             best = (chain, curve, support)
             last = chain[-1]
             end_x = xe[last]
+            ca, cb, cc = curve.a, curve.b, curve.c
             for k in range(order[last] + 1, len(idx)):
                 j = idx[k]
-                if xs[j] - end_x > p.max_gap:
+                xj = xs[j]
+                gap = xj - end_x
+                if gap > max_gap:
                     break
                 if j in removed or budget[0] <= 0:
                     continue
-                if not matches(curve, end_x, j):
+                # the blob's start on the predicted curve (and its start slope, for long blobs)
+                if gap <= 0 or abs((ca * xj + cb) * xj + cc - ys[j]) > tol + gap_tol * gap:
+                    continue
+                if n_runs[j] >= 3 and abs(2.0 * ca * xj + cb - s_start[j]) > slope_tol:
                     continue
                 budget[0] -= 1
                 new_curve = _curve_from_blob(xe[j], ye[j], s_end[j], rate[j], n_runs[j], curve, p)

@@ -35,6 +35,7 @@ NEAR = 20.0  # mm, near clipping plane
 SHIFT = 4  # sub-pixel bits for OpenCV polygon drawing
 SCALE = float(1 << SHIFT)
 FRAME_BYTES = 640 * 480 * 2
+GUARD = 1024.0  # px beyond each image border that clipped polygons may reach
 
 _BOX_FACES = np.array([
     [1, 3, 7, 5],  # +x
@@ -76,6 +77,33 @@ def _clip_near(poly: np.ndarray, near: float) -> np.ndarray:
     return np.array(out) if out else np.empty((0, 3))
 
 
+def _clip_planes(poly: list, dist: list, planes: list) -> list:
+    """Clip a convex polygon (list of [x, y, z]) against half-spaces (Sutherland-Hodgman);
+    `dist` holds each vertex's signed values for all planes."""
+    pts = [(tuple(p), tuple(dv)) for p, dv in zip(poly, dist)]
+    for k in range(len(planes)):
+        if all(dv[k] >= 0.0 for _, dv in pts):
+            continue
+        a, b, c, e = planes[k]
+        out = []
+        n = len(pts)
+        for i in range(n):
+            pa, da = pts[i]
+            pb, db = pts[(i + 1) % n]
+            ina, inb = da[k] >= 0.0, db[k] >= 0.0
+            if ina:
+                out.append(pts[i])
+            if ina != inb:
+                t = da[k] / (da[k] - db[k])
+                q = (pa[0] + t * (pb[0] - pa[0]), pa[1] + t * (pb[1] - pa[1]), pa[2] + t * (pb[2] - pa[2]))
+                dq = tuple(pl[0] * q[0] + pl[1] * q[1] + pl[2] * q[2] + pl[3] for pl in planes)
+                out.append((q, dq))
+        pts = out
+        if len(pts) < 3:
+            return []
+    return [p for p, _ in pts]
+
+
 class FastRenderer:
     """Renders scenes on one field; reusable across frames and robots, one instance per thread."""
 
@@ -97,6 +125,16 @@ class FastRenderer:
         self._strips = np.stack([m.points for m in marks[:len(field.lines)] + marks[len(field.lines) + n_circle:]])
         self._goals = goal_primitives(field)
         self._goal_centres = [np.mean([c.centre for c in parts], axis=0) for _, parts in self._goals]
+        # half-spaces a . p + b >= 0 in OpenCV camera coordinates: near plane, guard band sides
+        k = intrinsics
+        self._view_planes = np.array([
+            [0.0, 0.0, 1.0, -NEAR],
+            [k.fx, 0.0, k.cx + GUARD, 0.0],
+            [-k.fx, 0.0, self.width + GUARD - k.cx, 0.0],
+            [0.0, k.fy, k.cy + GUARD, 0.0],
+            [0.0, -k.fy, self.height + GUARD - k.cy, 0.0],
+        ])
+        self._planes_l = self._view_planes.tolist()
 
     def _noise_pool(self, bits: int) -> tuple[np.ndarray, np.ndarray]:
         """Uniform noise bytes in [0, 2^bits) (two independent pools); each frame adds one window of
@@ -125,15 +163,21 @@ class FastRenderer:
         return np.stack([np.clip(u, -2e8, 2e8), np.clip(v, -2e8, 2e8)], axis=1).round().astype(np.int32)
 
     def _project_polys(self, polys: np.ndarray) -> list[np.ndarray]:
-        """World polygons (P, N, 3) -> fixed-point image polygons, culled and near-clipped."""
+        """World polygons (P, N, 3) -> fixed-point image polygons, culled and clipped to the view.
+
+        Clipping is against the near plane and a guard band around the image (`GUARD` px on every
+        side), so the polygons handed to OpenCV stay within a few image sizes: the clipped edges lie
+        outside the image and the pixels inside it are those of the unclipped polygon."""
         cv_pts = self._to_cv(polys.reshape(-1, 3)).reshape(polys.shape)
-        z = cv_pts[..., 2]
+        d = cv_pts @ self._view_planes[:, :3].T + self._view_planes[:, 3]  # (P, N, 5) signed plane values
+        inside = d >= 0.0
+        vertex_in = inside.all(axis=2)
+        all_in = vertex_in.all(axis=1)
+        # wholly outside one plane: not in view
+        culled = (~inside).all(axis=1).any(axis=1)
         out = []
-        front = z >= NEAR
-        all_front = front.all(axis=1)
-        any_front = front.any(axis=1)
-        if all_front.any():
-            sel = cv_pts[all_front]
+        if all_in.any():
+            sel = cv_pts[all_in]
             zz = sel[..., 2]
             u = self.k.fx * sel[..., 0] / zz + self.k.cx
             v = self.k.fy * sel[..., 1] / zz + self.k.cy
@@ -142,10 +186,10 @@ class FastRenderer:
             if visible.any():
                 fx = np.round(np.stack([u[visible], v[visible]], axis=2) * SCALE).astype(np.int32)
                 out.extend(list(fx))
-        for i in np.nonzero(any_front & ~all_front)[0]:
-            clipped = _clip_near(cv_pts[i], NEAR)
+        for i in np.flatnonzero(~all_in & ~culled).tolist():
+            clipped = _clip_planes(cv_pts[i].tolist(), d[i].tolist(), self._planes_l)
             if len(clipped) >= 3:
-                out.append(self._pix(clipped))
+                out.append(self._pix(np.array(clipped)))
         return out
 
     def _fill(self, polys: list[np.ndarray], colour, label: int) -> None:
@@ -306,61 +350,135 @@ class FastRenderer:
 
     def _draw_robot(self, r, dist: float, pal) -> None:
         parts = robot_parts(r.team, r.head_yaw, r.head_pitch, r.joint_angles, r.torso_height, r.fallen,
-                            detail=dist < 3500.0).placed(r.x, r.y, r.theta)
-        nb = len(parts.box_centres)
-        # boxes: corners, faces facing the camera, shading, pixel corners (all boxes at once)
-        local = _BOX_SIGNS[None, :, :] * parts.box_halves[:, None, :]  # (B, 8, 3)
-        corners = parts.box_centres[:, None, :] + np.einsum("bij,bkj->bki", parts.box_rotations, local)
-        cv_c = self._to_cv(corners.reshape(-1, 3)).reshape(nb, 8, 3)
-        normals = np.einsum("bij,fj->bfi", parts.box_rotations, _FACE_AXES)  # (B, 6, 3)
-        extent = (np.abs(_FACE_AXES)[None, :, :] * parts.box_halves[:, None, :]).sum(axis=2)  # (B, 6)
-        face_centres = parts.box_centres[:, None, :] + normals * extent[..., None]
-        facing = np.einsum("bfi,bfi->bf", normals, self._cam_pos - face_centres) > 0
-        shade = 0.8 + 0.2 * np.maximum(0.0, normals @ self._light)  # (B, 6)
-        front = (cv_c[..., 2] >= NEAR).all(axis=1)
-        z = np.maximum(cv_c[..., 2], NEAR)
-        pix = np.stack([(self.k.fx * cv_c[..., 0] / z + self.k.cx) * SCALE,
-                        (self.k.fy * cv_c[..., 1] / z + self.k.cy) * SCALE], axis=2)
-        pix = np.clip(pix, -2e8, 2e8).round().astype(np.int32)  # (B, 8, 2)
-        # spheres
-        sc = self._to_cv(parts.sphere_centres)
-        # painter's order over all parts of this robot (band and joints drawn over coincident parts)
-        d_box = np.linalg.norm(parts.box_centres - self._cam_pos, axis=1)
-        d_box = d_box - np.where(np.isin(parts.box_labels, (Label.BAND_RED, Label.BAND_BLUE)), 60.0, 0.0)
-        d_sph = np.linalg.norm(parts.sphere_centres - self._cam_pos, axis=1) - 15.0
+                            detail=dist < 3500.0)
+        g = _robot_geometry(parts)
+        nb, ns = g.n_boxes, len(parts.sphere_centres)
+        # the robot's placement folded into the camera transform: local point p -> rcv (Rz p + t - cam)
+        c, s = math.cos(r.theta), math.sin(r.theta)
+        rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        t = np.array([r.x, r.y, 0.0])
+        m = self._rcv @ rz
+        cv_all = g.points @ m.T + self._rcv @ (t - self._t)  # box corners, then sphere centres
+        cv_c = cv_all[:8 * nb].reshape(nb, 8, 3)
+        sc = cv_all[8 * nb:]
+        cam_local = rz.T @ (self._cam_pos - t)
+        # faces towards the camera, their shading and colours (all boxes at once)
+        facing = np.einsum("bfi,bfi->bf", g.normals, cam_local - g.face_centres) > 0
+        shade = 0.8 + 0.2 * np.maximum(0.0, g.normals @ (rz.T @ self._light))  # (B, 6)
+        z = cv_c[..., 2]
+        front = (z >= NEAR).all(axis=1)
+        zc = np.maximum(z, NEAR)
+        pu = np.clip((self.k.fx * cv_c[..., 0] / zc + self.k.cx) * SCALE, -2e8, 2e8)
+        pv = np.clip((self.k.fy * cv_c[..., 1] / zc + self.k.cy) * SCALE, -2e8, 2e8)
+        pix = np.stack([pu, pv], axis=2).round().astype(np.int32)  # (B, 8, 2)
+        # boxes wholly outside the image (and in front of the camera) are not drawn
+        lim_u, lim_v = (self.width + 1) * SCALE, (self.height + 1) * SCALE
+        outside = front & ((pu.max(axis=1) < -SCALE) | (pu.min(axis=1) > lim_u) |
+                           (pv.max(axis=1) < -SCALE) | (pv.min(axis=1) > lim_v))
+        # spheres in front of the camera
+        radii = parts.sphere_radii
+        sz = sc[:, 2]
+        sph_ok = sz > radii + NEAR
+        # painter's order over all parts of this robot (band and joints drawn over coincident parts),
+        # flattened to one entry per drawn face or sphere: faces of a box in face order
+        d_box = np.linalg.norm(g.box_centres - cam_local, axis=1) - g.box_bias
+        d_sph = np.linalg.norm(parts.sphere_centres - cam_local, axis=1) - 15.0
         order = np.argsort(-np.concatenate([d_box, d_sph]), kind="stable")
+        drawn = np.zeros((nb + ns, 6), dtype=bool)
+        drawn[:nb] = facing & ~outside[:, None]
+        drawn[nb:, 0] = sph_ok
+        row, face = np.nonzero(drawn[order])
+        part = order[row]
+        is_box = part < nb
+        bp, bf = part[is_box], face[is_box]
+        box_polys = list(np.ascontiguousarray(pix[bp[:, None], _BOX_FACES[bf]]))  # (K, 4, 2) each
+        box_cols = (g.palette_rows(pal)[bp] * shade[bp, bf][:, None]).tolist()
+        box_front = front[bp].tolist()
+        box_lab = g.box_labels_arr[bp].tolist()
+        sp = part[~is_box] - nb
+        c_s, r_s = sc[sp], radii[sp]
+        su = np.round((self.k.fx * c_s[:, 0] / c_s[:, 2] + self.k.cx) * SCALE).astype(np.int64).tolist()
+        sv = np.round((self.k.fy * c_s[:, 1] / c_s[:, 2] + self.k.cy) * SCALE).astype(np.int64).tolist()
+        srad = np.maximum(1, np.round(self.k.fx * r_s / np.sqrt(c_s[:, 2] ** 2 - r_s ** 2) * SCALE)
+                          ).astype(np.int64).tolist()
+        sph_col = (g.sphere_palette_rows(pal)[sp] * 0.9).tolist()
+        sph_lab = parts.sphere_labels[sp].tolist()
         lab_img = self._lab
         img = self._img
-        for idx in order:
-            if idx < nb:
-                label = int(parts.box_labels[idx])
-                base = pal[label]
-                for f in np.nonzero(facing[idx])[0]:
-                    if front[idx]:
-                        poly = pix[idx, _BOX_FACES[f]]
-                    else:
-                        clipped = _clip_near(cv_c[idx, _BOX_FACES[f]], NEAR)
-                        if len(clipped) < 3:
-                            continue
+        fill = cv2.fillConvexPoly
+        circle = cv2.circle
+        ib = js = 0
+        for box in is_box.tolist():
+            if box:
+                if box_front[ib]:
+                    poly = box_polys[ib]
+                else:
+                    poly = None
+                    clipped = _clip_near(cv_c[bp[ib], _BOX_FACES[bf[ib]]], NEAR)
+                    if len(clipped) >= 3:
                         poly = self._pix(clipped)
-                    colour = (base * shade[idx, f]).tolist()
-                    cv2.fillConvexPoly(img, poly, colour, cv2.LINE_8, SHIFT)
+                if poly is not None:
+                    fill(img, poly, box_cols[ib], cv2.LINE_8, SHIFT)
                     if lab_img is not None:
-                        cv2.fillConvexPoly(lab_img, poly, label, cv2.LINE_8, SHIFT)
+                        fill(lab_img, poly, box_lab[ib], cv2.LINE_8, SHIFT)
+                ib += 1
             else:
-                j = idx - nb
-                c = sc[j]
-                rad_mm = parts.sphere_radii[j]
-                if c[2] <= rad_mm + NEAR:
-                    continue
-                label = int(parts.sphere_labels[j])
-                u = self.k.fx * c[0] / c[2] + self.k.cx
-                v = self.k.fy * c[1] / c[2] + self.k.cy
-                rad = max(1, int(round(self.k.fx * rad_mm / math.sqrt(c[2] ** 2 - rad_mm ** 2) * SCALE)))
-                centre = (int(round(u * SCALE)), int(round(v * SCALE)))
-                cv2.circle(img, centre, rad, (pal[label] * 0.9).tolist(), -1, cv2.LINE_8, SHIFT)
+                centre = (su[js], sv[js])
+                circle(img, centre, srad[js], sph_col[js], -1, cv2.LINE_8, SHIFT)
                 if lab_img is not None:
-                    cv2.circle(lab_img, centre, rad, label, -1, cv2.LINE_8, SHIFT)
+                    circle(lab_img, centre, srad[js], sph_lab[js], -1, cv2.LINE_8, SHIFT)
+                js += 1
+
+
+class _RobotGeometry:
+    """Per-posture arrays derived once from `RobotParts` (robot ground frame): box corners and
+    sphere centres stacked for one transform, face normals and centres, painter's bias per box."""
+
+    __slots__ = ("parts", "n_boxes", "points", "normals", "face_centres", "box_centres", "box_bias", "box_labels_arr",
+                 "_pal", "_rows", "_sph_rows")
+
+    def __init__(self, parts) -> None:
+        self.parts = parts
+        nb = len(parts.box_centres)
+        self.n_boxes = nb
+        local = _BOX_SIGNS[None, :, :] * parts.box_halves[:, None, :]  # (B, 8, 3)
+        corners = parts.box_centres[:, None, :] + np.einsum("bij,bkj->bki", parts.box_rotations, local)
+        self.points = np.vstack([corners.reshape(-1, 3), parts.sphere_centres.reshape(-1, 3)])
+        self.normals = np.einsum("bij,fj->bfi", parts.box_rotations, _FACE_AXES)  # (B, 6, 3)
+        extent = (np.abs(_FACE_AXES)[None, :, :] * parts.box_halves[:, None, :]).sum(axis=2)  # (B, 6)
+        self.face_centres = parts.box_centres[:, None, :] + self.normals * extent[..., None]
+        self.box_centres = parts.box_centres
+        self.box_bias = np.where(np.isin(parts.box_labels, (Label.BAND_RED, Label.BAND_BLUE)), 60.0, 0.0)
+        self.box_labels_arr = np.asarray(parts.box_labels, dtype=np.int64)
+        self._pal = None
+        self._rows = self._sph_rows = None
+
+    def _palette(self, pal) -> None:
+        if self._pal is not pal:
+            self._pal = pal
+            self._rows = np.array([pal[int(lab)] for lab in self.parts.box_labels], dtype=float).reshape(-1, 3)
+            self._sph_rows = np.array([pal[int(lab)] for lab in self.parts.sphere_labels], dtype=float).reshape(-1, 3)
+
+    def palette_rows(self, pal) -> np.ndarray:
+        """Material colour (B, 3) of each box under palette `pal`."""
+        self._palette(pal)
+        return self._rows
+
+    def sphere_palette_rows(self, pal) -> np.ndarray:
+        self._palette(pal)
+        return self._sph_rows
+
+
+_GEOMETRY_CACHE: dict[int, _RobotGeometry] = {}
+
+
+def _robot_geometry(parts) -> _RobotGeometry:
+    g = _GEOMETRY_CACHE.get(id(parts))
+    if g is None or g.parts is not parts:
+        if len(_GEOMETRY_CACHE) > 4096:
+            _GEOMETRY_CACHE.clear()
+        g = _GEOMETRY_CACHE[id(parts)] = _RobotGeometry(parts)
+    return g
 
 
 _DEFAULT: dict[tuple, FastRenderer] = {}

@@ -1,0 +1,147 @@
+"""Whole matches with the real stack: vision, the multi-model UKF, team communication and its radio."""
+
+import json
+import math
+import subprocess
+import sys
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from logs.accuracy import agent_accuracy
+from logs.reader import read_records
+
+pytestmark = pytest.mark.match
+
+BALL_ONLY = [f"blue-4:OraclePerception.{k}_rate=0" for k in ("post", "intersection", "line", "circle")]
+
+
+def match(tmp, *args):
+    r = subprocess.run([sys.executable, "-m", "spl.cli", "match", "--json", "--out", str(tmp), *args],
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def run_dir(summary):
+    import os
+
+    return os.path.dirname(summary["logs"]["field"])
+
+
+def test_vision_and_ukf_match_sees_the_ball_where_it_is(tmp_path):
+    s = match(tmp_path, "--agents", "blue-4,blue-2,red-1", "--perception", "vision", "--world-model", "ukf",
+              "--halves", "1", "--half-seconds", "15", "--ready-seconds", "5", "--seed", "9")
+    d = run_dir(s)
+    truth = {round(t, 3): f.truth for t, f in read_records(s["logs"]["field"], "/truth")}
+    rel_errors = []
+    for agent in ("blue-4", "blue-2", "red-1"):
+        team, player = agent.split("-")
+        for t, p in read_records(s["logs"][agent], "/BallPercept"):
+            gt = truth.get(round(t, 3))
+            if not p.seen or gt is None:
+                continue
+            me = next(r for r in gt.robots if r.team == team and r.player == int(player))
+            c, sn = math.cos(me.theta), math.sin(me.theta)
+            dx, dy = gt.ball_x - me.x, gt.ball_y - me.y
+            rx, ry = c * dx + sn * dy, -sn * dx + c * dy
+            rel_errors.append(math.hypot(p.rel_x - rx, p.rel_y - ry) / max(200.0, math.hypot(rx, ry)))
+    assert len(rel_errors) > 200
+    assert np.median(rel_errors) < 0.05  # ball percepts within 5 % of the distance
+    assert np.percentile(rel_errors, 95) < 0.25  # and no wild false positives
+    for agent in ("blue-4", "blue-2", "red-1"):
+        acc = agent_accuracy(d, agent)
+        assert acc["pose_error_mm"]["median"] <= 100.0, acc
+        assert acc["pose_error_mm"]["p90"] <= 250.0, acc
+        assert acc["heading_error_deg"]["median"] <= 5.0, acc
+        assert acc["heading_error_deg"]["p90"] <= 10.0, acc
+    # the filter logs all its models every frame
+    models = read_records(s["logs"]["blue-4"], "/LocalizationModels")
+    assert models and all(len(m.models) >= 1 for _, m in models[::50])
+
+
+@pytest.fixture(scope="module")
+def sharing(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sharing")
+    common = ["--agents", "blue-4,blue-2,blue-3,red-1", "--world-model", "ukf", "--halves", "1", "--half-seconds", "30",
+              "--ready-seconds", "5", "--seed", "4"]
+    for spec in BALL_ONLY + ["blue-4:OraclePerception.robot_rate=0"]:
+        common += ["--agent-param", spec]
+    on = match(out, *common, "--team-policy", "rate")
+    off = match(out, *common, "--team-policy", "off")
+    return on, off
+
+
+def test_a_robot_that_only_sees_the_ball_is_better_localized_with_sharing(sharing):
+    on, off = sharing
+    with_sharing = agent_accuracy(run_dir(on), "blue-4")["pose_error_mm"]
+    without = agent_accuracy(run_dir(off), "blue-4")["pose_error_mm"]
+    assert with_sharing["median"] < without["median"]
+    assert with_sharing["p90"] < without["p90"]
+
+
+def test_a_spotters_opponents_reach_a_teammate_that_never_sees_them(sharing):
+    on, off = sharing
+    # blue-4 never detects robots itself (robot_rate=0): what it knows of red-1 came from teammates
+    assert all(not p.robots for _, p in read_records(on["logs"]["blue-4"], "/RobotPercept"))
+    truth = {round(t, 3): f.truth for t, f in read_records(on["logs"]["field"], "/truth")}
+    near = total = 0
+    for t, om in read_records(on["logs"]["blue-4"], "/OpponentModel")[300:]:
+        gt = truth.get(round(t, 3))
+        red = next((r for r in gt.robots if r.team == "red" and r.active), None) if gt else None
+        if red is None:
+            continue
+        total += 1
+        if any(math.hypot(o.x - red.x, o.y - red.y) < 400.0 for o in om.opponents):
+            near += 1
+    assert total > 100 and near / total > 0.5
+    assert all(not om.opponents for _, om in read_records(off["logs"]["blue-4"], "/OpponentModel"))
+
+
+def teamcomm_events(path):
+    return [e for _, e in read_records(path, "/teamcomm")]
+
+
+@pytest.fixture(scope="module")
+def lossy(tmp_path_factory):
+    out = tmp_path_factory.mktemp("lossy")
+    common = ["--halves", "1", "--half-seconds", "12", "--ready-seconds", "3", "--seed", "21"]
+    a = match(out, *common, "--loss", "0.3")
+    b = match(out, *common, "--loss", "0.3")
+    burst = match(out, *common, "--burst")
+    return a, b, burst
+
+
+def delivery_ratio(summary):
+    agents = summary["agents"]
+    delivered = sum(a["teamcomm"]["delivered"] for a in agents.values())
+    sent = sum(a["teamcomm"]["sent"] for a in agents.values())
+    return delivered / (3 * sent)  # every message goes to three teammates
+
+
+def test_matches_complete_under_loss_and_bursts_at_the_configured_ratio(lossy):
+    a, _, burst = lossy
+    for s in (a, burst):
+        assert s["game_over"] and not any(x["crashed"] for x in s["agents"].values())
+    assert abs(delivery_ratio(a) - 0.7) < 0.05
+    assert abs(delivery_ratio(burst) - 0.5) < 0.05
+
+
+def test_logged_radio_records_reconcile_with_the_counts(lossy):
+    for s in lossy:
+        for name, agent in s["agents"].items():
+            kinds = Counter(e.kind for e in teamcomm_events(s["logs"][name]))
+            sent_side = Counter(e.kind for e in teamcomm_events(s["logs"][name]) if e.sender == name.replace("-", "/"))
+            assert sent_side["sent"] == agent["teamcomm"]["sent"], name
+            assert kinds["delivered"] == agent["teamcomm"]["delivered"], name
+            assert kinds["dropped"] >= agent["teamcomm"]["dropped"], name
+
+
+def test_loss_keeps_lockstep_matches_deterministic(lossy):
+    a, b, _ = lossy
+    keep = lambda s: {k: v for k, v in s.items() if k not in ("match_id", "wall_seconds", "real_time_factor", "logs")}
+    assert keep(a) == keep(b)
+    ev_a = [(e.kind, e.sender, e.receiver, e.sequence, e.tick) for e in teamcomm_events(a["logs"]["red-2"])]
+    ev_b = [(e.kind, e.sender, e.receiver, e.sequence, e.tick) for e in teamcomm_events(b["logs"]["red-2"])]
+    assert ev_a == ev_b and len(ev_a) > 100
