@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -23,6 +24,10 @@ from spl.cliutil import ArgumentParser, fail
 from teamcomm.budget import make_policy
 from teamcomm.channel import TeamChannel
 from teamcomm.netem import add_radio_arguments, radio_config_from_args
+
+
+CALIBRATION_RESIDUAL = math.radians(0.05)
+"""rad: what remains of a camera's mounting error after the robot's calibration (per axis)."""
 
 
 def parser() -> argparse.ArgumentParser:
@@ -113,6 +118,18 @@ def command(argv: list[str]) -> int:
             "perception": args.perception, "world_model": args.world_model, "motion": args.motion, "mode": args.mode,
             "software_version": __version__,
         })
+        # the interface's own random streams: the match seed, this robot, then a purpose
+        team_key = 0 if args.team == "blue" else 1
+        camera = None
+        if args.perception == "vision":
+            camera = SimulatedCamera(args.team, args.player, np.random.default_rng(np.random.SeedSequence(args.seed, spawn_key=(team_key, args.player, 900))))
+            # the robot's camera was calibrated before the match (the report's per-robot head
+            # offsets): the vision knows its mounting error up to a small residual
+            cal_rng = np.random.default_rng(np.random.SeedSequence(args.seed, spawn_key=(team_key, args.player, 901)))
+            residual = cal_rng.normal(0.0, CALIBRATION_RESIDUAL, 3)
+            c = camera.calibration
+            config.parameters.setdefault("CameraMatrixProvider", {}).update(
+                calibration_roll=c.roll + residual[0], calibration_pitch=c.pitch + residual[1], calibration_yaw=c.yaw + residual[2])
         try:
             runtime = AgentRuntime(identity, config, args.seed, recorder)
         except (SchedulerError, ValueError) as exc:
@@ -124,11 +141,6 @@ def command(argv: list[str]) -> int:
         if params:
             recorder.add_metadata("parameters", {"overrides": json.dumps(params, sort_keys=True)})
         session = open_session(Endpoints(listen=args.listen, connect=args.connect))
-        # the interface's own random streams: the match seed, this robot, then a purpose
-        team_key = 0 if args.team == "blue" else 1
-        camera = None
-        if args.perception == "vision":
-            camera = SimulatedCamera(args.team, args.player, np.random.default_rng(np.random.SeedSequence(args.seed, spawn_key=(team_key, args.player, 900))))
         team = None
         if args.team_policy != "off":
             team = TeamChannel(session, args.match_id, args.team, args.player, radio=radio, policy=make_policy(args.team_policy),

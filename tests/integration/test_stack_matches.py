@@ -58,7 +58,7 @@ def test_vision_and_ukf_match_sees_the_ball_where_it_is(tmp_path):
         assert acc["heading_error_deg"]["p90"] <= 10.0, acc
     # the filter logs all its models every frame
     models = read_records(s["logs"]["blue-4"], "/LocalizationModels")
-    assert models and all(len(m.models) >= 1 for _, m in models[::50])
+    assert models and all(len(m.hypotheses) >= 1 for _, m in models[::50])
 
 
 @pytest.fixture(scope="module")
@@ -130,12 +130,23 @@ def test_matches_complete_under_loss_and_bursts_at_the_configured_ratio(lossy):
 
 def test_logged_radio_records_reconcile_with_the_counts(lossy):
     for s in lossy:
+        tx_fates, rx_fates = {}, {}
         for name, agent in s["agents"].items():
-            kinds = Counter(e.kind for e in teamcomm_events(s["logs"][name]))
-            sent_side = Counter(e.kind for e in teamcomm_events(s["logs"][name]) if e.sender == name.replace("-", "/"))
-            assert sent_side["sent"] == agent["teamcomm"]["sent"], name
-            assert kinds["delivered"] == agent["teamcomm"]["delivered"], name
-            assert kinds["dropped"] >= agent["teamcomm"]["dropped"], name
+            events = teamcomm_events(s["logs"][name])
+            tx = Counter(e.kind for e in events if e.side == "tx")
+            rx = Counter(e.kind for e in events if e.side == "rx")
+            counts = agent["teamcomm"]
+            assert tx["sent"] == counts["sent"], name
+            assert rx["delivered"] == counts["delivered"], name
+            assert rx["dropped"] == counts["dropped"], name
+            assert rx["rejected"] == counts["rejected"], name
+            for e in events:
+                if e.kind in ("delivered", "dropped") and e.copy == 0:
+                    (tx_fates if e.side == "tx" else rx_fates)[(e.sender, e.receiver, e.sequence)] = e.kind
+        # what the sender logged the radio would do is what its teammates logged it did
+        common = set(tx_fates) & set(rx_fates)
+        assert len(common) > 0.9 * len(rx_fates)
+        assert all(tx_fates[k] == rx_fates[k] for k in common)
 
 
 def test_loss_keeps_lockstep_matches_deterministic(lossy):

@@ -110,3 +110,36 @@ def test_a_crashed_agent_does_not_stop_the_match(tmp_path):
     # the referee removed it: the game controller penalized it for pickup
     final = read_records(s["logs"]["gamecontroller"], "/game_state")[-1][1]
     assert final.team_info("red").penalties[2] == 8
+
+
+def test_replaying_a_log_through_the_logic_reproduces_the_commands(matches):
+    from logs.replay import replay
+
+    s = matches[0]
+    report = replay(s["logs"]["blue-4"])
+    ticks = round(s["sim_seconds"] / 0.01)
+    assert report.ticks == ticks
+    assert report.compared == ticks and report.identical == ticks, report.first_difference
+
+
+def test_replay_with_another_world_model_shows_the_difference(matches, tmp_path):
+    from logs.reader import summarize
+    from logs.replay import replay
+
+    out = tmp_path / "replayed.mcap"
+    report = replay(matches[0]["logs"]["red-4"], overrides={"world_model": "ukf"}, out=str(out))
+    assert "MultiModelLocalization" in report.modules
+    assert report.identical < report.compared  # other beliefs, other commands
+    info = summarize(str(out))
+    assert info["finished"] and "/LocalizationModels" in info["channels"]
+
+
+def test_replay_refuses_what_is_not_an_agent_log(matches, tmp_path):
+    import subprocess
+    import sys
+
+    bad = tmp_path / "junk.mcap"
+    bad.write_bytes(b"not an mcap file at all")
+    for path in (matches[0]["logs"]["field"], str(bad), str(tmp_path / "missing.mcap")):
+        r = subprocess.run([sys.executable, "-m", "spl.cli", "replay", path], capture_output=True, text=True)
+        assert r.returncode == 1 and "spl replay: error:" in r.stderr and "Traceback" not in r.stderr
