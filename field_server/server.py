@@ -391,7 +391,8 @@ class FieldServer:
         return {
             "ticks": self.tick, "sim_seconds": round(self.world.sim_time, 3), "wall_seconds": round(wall, 3),
             "goals": self.goals, "ball_trajectory_sha256": self.ball_hash.hexdigest(),
-            "frames_sent": self.frames_sent, "frames_answered": self.frames_answered, "lost_agents": self.lost, "game_over": self.game_over,
+            "frames_sent": self.frames_sent, "frames_answered": self.frames_answered,
+            "falls": {k: r.falls for k, r in self.world.robots.items()}, "lost_agents": self.lost, "game_over": self.game_over,
             "tick_ms": {k: round(v / max(1, self.tick) * 1000.0, 4) for k, v in self.timing.items()},
         }
 

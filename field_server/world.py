@@ -64,6 +64,8 @@ from spl.nao import (
 
 TICK_SECONDS = 0.01
 """One simulation tick (the report's 100 Hz motion rate)."""
+LYING_TORSO_HEIGHT = 0.06
+"""m: torso centre above the carpet when the robot lies on it."""
 MAX_TARGET_LAG = 0.04
 """m: how far the walk target may run ahead of a blocked torso."""
 
@@ -84,6 +86,16 @@ class PhysicsSettings:
     ball_restitution: float = 0.45
     ball_linear_damping: float = 0.0
     ball_angular_damping: float = 0.0
+    fall_force: float = 120.0
+    """N: horizontal push on a torso above which the robot starts losing its balance."""
+    fall_load: float = 45.0
+    """N*s: accumulated push beyond `fall_force` that makes it fall (~0.35 s of a saturated push)."""
+    fall_recovery: float = 60.0
+    """N*s per s: how fast the accumulated push fades when the push stops."""
+    lying_seconds: float = 2.0
+    """s a fallen robot lies on the ground before it starts to get up."""
+    getup_seconds: float = 4.0
+    """s the get-up motion takes (the NAO's stand-up motions take about 4-8 s)."""
 
 
 @dataclass
@@ -122,6 +134,13 @@ class SimRobot:
     """Heading the walk is carrying the torso to (rad)."""
     target: np.ndarray = field(default_factory=lambda: np.zeros(2))
     """Position the walk is carrying the torso to (m, PyBullet units)."""
+    push_load: float = 0.0
+    """N*s of accumulated push beyond the balance limit."""
+    fall_time: float = 0.0
+    """s since the robot fell (while fallen)."""
+    fall_pitch: float = 0.0
+    """rad: +pi/2 fell forwards, -pi/2 backwards."""
+    falls: int = 0
 
     @property
     def key(self) -> str:
@@ -154,6 +173,7 @@ class FieldWorld:
         )
         self.robots: dict[str, SimRobot] = {}
         self._joint_ids = list(range(len(JOINT_NAMES)))
+        self._lying_posture = [0.0] * len(JOINT_NAMES)
         self._build_field()
         self.ball = self._build_ball()
         self.sim_time = 0.0
@@ -254,6 +274,8 @@ class FieldWorld:
         r.yaw = theta
         r.target[:] = (x / 1000.0, y / 1000.0)
         r.vel[:] = 0.0
+        r.fallen = False  # the referee puts robots down standing
+        r.push_load = 0.0
 
     def remove_robot_from_field(self, key: str) -> None:
         """Move a robot off the carpet (a penalized or crashed robot), out of play."""
@@ -312,7 +334,41 @@ class FieldWorld:
         r.target[:] = (_clamp(tx, -half_l, half_l), _clamp(ty, -half_w, half_w))
         r.yaw = _wrap(yaw)
         z = STAND_TORSO_HEIGHT / 1000.0 + 0.002
-        p.changeConstraint(r.constraint, (r.target[0], r.target[1], z), jointChildFrameOrientation=p.getQuaternionFromEuler((0, 0, r.yaw)), maxForce=self.settings.base_max_force)
+        pitch = 0.0
+        if r.fallen:
+            # lying: torso flat on the carpet; getting up: back to standing over the get-up time
+            st = self.settings
+            up = _clamp((r.fall_time - st.lying_seconds) / st.getup_seconds, 0.0, 1.0)
+            fall = _clamp(r.fall_time / 0.5, 0.0, 1.0) * (1.0 - up)
+            pitch = r.fall_pitch * fall
+            z = LYING_TORSO_HEIGHT + (z - LYING_TORSO_HEIGHT) * (1.0 - fall)
+        p.changeConstraint(r.constraint, (r.target[0], r.target[1], z), jointChildFrameOrientation=p.getQuaternionFromEuler((0, pitch, r.yaw)), maxForce=self.settings.base_max_force)
+
+    def _balance(self, r: SimRobot, dt: float) -> None:
+        """Falls: a torso pushed hard for long enough goes down; a fallen robot gets up again."""
+        st = self.settings
+        if r.fallen:
+            r.fall_time += dt
+            if r.fall_time >= st.lying_seconds + st.getup_seconds:
+                r.fallen = False
+                r.push_load = 0.0
+            return
+        fx, fy = self.p.getConstraintState(r.constraint)[:2]
+        force = math.hypot(fx, fy)
+        if force > st.fall_force:
+            r.push_load += (force - st.fall_force) * dt
+        else:
+            r.push_load = max(0.0, r.push_load - st.fall_recovery * dt)
+        if r.push_load >= st.fall_load:
+            r.fallen = True
+            r.falls += 1
+            r.fall_time = 0.0
+            r.vel[:] = 0.0
+            r.kick_active = False
+            # the constraint pulls against the push: the robot falls the way it is pushed
+            c, s = math.cos(r.yaw), math.sin(r.yaw)
+            along = -(c * fx + s * fy)
+            r.fall_pitch = math.pi / 2 if along >= 0 else -math.pi / 2
 
     def step(self) -> None:
         """Advance one 10 ms tick."""
@@ -324,7 +380,7 @@ class FieldWorld:
             self._walk(r, dt)
             p.setJointMotorControlArray(
                 r.body, self._joint_ids, p.POSITION_CONTROL,
-                targetPositions=r.joint_targets,
+                targetPositions=self._lying_posture if r.fallen else r.joint_targets,
                 forces=[s.joint_force] * len(self._joint_ids),
                 positionGains=[0.3] * len(self._joint_ids),
             )
@@ -332,6 +388,9 @@ class FieldWorld:
             self.place_ball(*self.ball_frozen_at)
         for _ in range(s.substeps):
             p.stepSimulation()
+        for r in self.robots.values():
+            if r.active:
+                self._balance(r, dt)
         self.sim_time += dt
 
     # ---- reading ----------------------------------------------------------------------------

@@ -294,7 +294,7 @@ class Launcher:
             code = self.procs[name].returncode
             frames = int(field.get("frames_answered", {}).get(name, s.get("frames", 0)))
             tc = s.get("teamcomm") or {}
-            agents[name] = {"frames": frames, "restarts": 0, "exit_code": code,
+            agents[name] = {"frames": frames, "restarts": 0, "exit_code": code, "falls": int(field.get("falls", {}).get(name, 0)),
                             "crashed": name in field.get("lost_agents", []) or code not in (0, None),
                             "teamcomm": {k: int(tc.get(k, 0)) for k in ("sent", "delivered", "dropped", "rejected")}}
         logs = {name: os.path.join(self.run_dir, f"{name}.mcap") for name in self.agents}

@@ -84,3 +84,50 @@ def test_same_inputs_same_world():
         return out
 
     assert run() == run()
+
+
+def test_a_robot_pushed_hard_falls_lies_and_gets_up(world):
+    world.add_robot("blue", 1, -300.0, 0.0, 0.0, WalkNoise(sigma_v=0.0, sigma_omega=0.0))
+    world.add_robot("red", 1, 300.0, 0.0, math.pi, WalkNoise(sigma_v=0.0, sigma_omega=0.0))
+    fell_at = None
+    for k in range(600):
+        world.set_command("blue-1", 200.0, 0.0, 0.0, None, False)
+        world.set_command("red-1", 200.0, 0.0, 0.0, None, False)
+        world.step()
+        if any(world.robots[n].fallen for n in ("blue-1", "red-1")):
+            fell_at = k
+            break
+    assert fell_at is not None, "two robots walking into each other for 6 s: nobody fell"
+    name = next(n for n in ("blue-1", "red-1") if world.robots[n].fallen)
+    other = "red-1" if name == "blue-1" else "blue-1"
+    world.place_robot(other, 2000.0, 1500.0, 0.0)  # the pusher is taken away
+    for _ in range(60):
+        world.step()
+    start = world.robot_pose(name)
+    for _ in range(100):  # lying: commands are refused
+        world.set_command(name, 200.0, 0.0, 0.5, None, False)
+        world.set_command(other, 0.0, 0.0, 0.0, None, False)
+        world.step()
+    s = world.sensors(name)
+    assert s.fallen and not s.foot_contact_left
+    assert abs(abs(s.imu_pitch) - math.pi / 2) < 0.3  # the inertial unit feels it
+    x, y, _ = world.robot_pose(name)
+    assert math.hypot(x - start[0], y - start[1]) < 80.0
+    world.stop_robot("blue-1")
+    world.stop_robot("red-1")
+    st = world.settings
+    for _ in range(int((st.lying_seconds + st.getup_seconds) * 100) + 50):
+        world.set_command("blue-1", 0.0, 0.0, 0.0, None, False)
+        world.set_command("red-1", 0.0, 0.0, 0.0, None, False)
+        world.step()
+    s = world.sensors(name)
+    assert not s.fallen and abs(s.imu_pitch) < 0.1 and abs(s.imu_roll) < 0.1
+
+
+def test_walking_and_dribbling_alone_does_not_fall(world):
+    world.add_robot("blue", 1, -1000.0, 0.0, 0.0)
+    world.place_ball(-850.0, 30.0)
+    for k in range(1000):
+        world.set_command("blue-1", 200.0, 50.0 * math.sin(k * 0.01), 0.4 * math.cos(k * 0.007), None, False)
+        world.step()
+    assert world.robots["blue-1"].falls == 0
