@@ -49,6 +49,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
                    help="team messages: fixed 5 Hz rate, the SPL message budget, or no team communication")
     p.add_argument("--log-images", type=int, default=30, metavar="N", help="log every Nth camera image (0: none; 1: all, for replay)")
+    p.add_argument("--log-name", default="", help="name of this agent's log file (default <team>-<player>)")
     p.add_argument("--param", action="append", default=[], metavar="MODULE.NAME=VALUE",
                    help="override a module parameter, e.g. OraclePerception.robot_rate=0 (repeatable)")
     add_radio_arguments(p)
@@ -113,7 +114,8 @@ def command(argv: list[str]) -> int:
     team = None
     team_summary = None
     try:
-        recorder = Recorder(os.path.join(out_dir, f"{name}.mcap"), metadata={
+        log_name = args.log_name or name
+        recorder = Recorder(os.path.join(out_dir, f"{log_name}.mcap"), metadata={
             "match_id": args.match_id, "seed": args.seed, "team": args.team, "player": args.player,
             "perception": args.perception, "world_model": args.world_model, "motion": args.motion, "mode": args.mode,
             "software_version": __version__,
@@ -176,6 +178,6 @@ def command(argv: list[str]) -> int:
             summary = {"agent": name, "frames": runtime.frames, "status": status,
                        "skipped_frames": interface.skipped_frames if interface else 0, "time": time.time(),
                        "teamcomm": team_summary}
-            with open(os.path.join(out_dir, f"{name}.summary.json"), "w") as fh:
+            with open(os.path.join(out_dir, f"{args.log_name or name}.summary.json"), "w") as fh:
                 json.dump(summary, fh)
     return 0 if status in ("finished", "interrupted") else 1

@@ -57,6 +57,8 @@ class ServerConfig:
     """s to wait for every participant before kick-off."""
     command_timeout: float = 30.0
     """s a live agent may take to answer one tick before it is dropped."""
+    readmit: bool = True
+    """Let an agent that left come back (its process was restarted)."""
     max_sim_seconds: float = 7200.0
     """Safety limit of simulated time."""
     out_dir: str = "runs"
@@ -80,6 +82,9 @@ class FieldServer:
         self.bad_commands = 0
         self.alive: set[str] = set()
         self.lost: list[str] = []
+        self.readmitted: list[str] = []
+        self.departed: set[str] = set()
+        """Agents whose liveliness token went away (their process stopped)."""
         self.active: list[str] = []
         self.game = GameState()
         self.gc_sequence = 0
@@ -136,6 +141,9 @@ class FieldServer:
                 self.alive.add(role)
             else:
                 self.alive.discard(role)
+                if role.startswith("agent/"):
+                    _, team, player = role.split("/")
+                    self.departed.add(f"{team}-{player}")
             self.cv.notify_all()
         if sample.kind != zenoh.SampleKind.PUT:
             # wake the main loop in case it is waiting for this participant
@@ -338,9 +346,31 @@ class FieldServer:
             self.sensor_pubs[a].put(encode(sf))
             self.frames_sent[a] += 1
 
+    def _readmit(self) -> None:
+        """A dropped agent whose process is back (restarted) re-enters from its sideline."""
+        with self.cv:
+            back = [a for a in self.lost if a not in self.active and a in self.departed and agent_role(*_split(a)) in self.alive]
+            for a in back:
+                self.departed.discard(a)
+        for a in back:
+            r = self.world.robots[a]
+            r.active = True
+            sign = attack_sign(self.game, r.team)
+            x, y, th = initial_position(r.player, sign)
+            self.world.place_robot(a, x, y, th)
+            self.world.set_command(a, 0.0, 0.0, 0.0, None, False)
+            self.active.append(a)
+            self.readmitted.append(a)
+            self.team_sequences[a] = 0  # its team channel starts again from the first message
+            ev = RefereeEvent(kind="robot_active", team=r.team, player=r.player, sim_time=self.world.sim_time)
+            self.events_pending.append(ev)
+            self.recorder.write("/referee", ev, self.world.sim_time)
+
     def step_tick(self) -> None:
         tm = self.timing
         t0 = time.perf_counter()
+        if self.lost and self.config.readmit:
+            self._readmit()
         if self.tick % self.config.gc_period_ticks == 0:
             self._exchange_with_controller()
         t1 = time.perf_counter()
@@ -392,7 +422,7 @@ class FieldServer:
             "ticks": self.tick, "sim_seconds": round(self.world.sim_time, 3), "wall_seconds": round(wall, 3),
             "goals": self.goals, "ball_trajectory_sha256": self.ball_hash.hexdigest(),
             "frames_sent": self.frames_sent, "frames_answered": self.frames_answered,
-            "falls": {k: r.falls for k, r in self.world.robots.items()}, "lost_agents": self.lost, "game_over": self.game_over,
+            "falls": {k: r.falls for k, r in self.world.robots.items()}, "lost_agents": self.lost, "readmitted_agents": self.readmitted, "game_over": self.game_over,
             "tick_ms": {k: round(v / max(1, self.tick) * 1000.0, 4) for k, v in self.timing.items()},
         }
 

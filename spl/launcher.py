@@ -75,6 +75,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=0, help="loopback port of the field server (default: a free one)")
     p.add_argument("--start-timeout", type=float, default=90.0, help="s to wait for every process before kick-off")
     p.add_argument("--json", action="store_true", help="print only one JSON summary object on stdout")
+    p.add_argument("--restart-crashed", action="store_true",
+                   help="restart an agent whose process dies during the match; it re-enters from the sideline")
     p.add_argument("--crash-agent", action="append", default=[], metavar="NAME@TICK",
                    help="fault injection: make an agent exit abruptly at a tick, e.g. red-3@1500 (or @start: before joining)")
     return p
@@ -93,6 +95,9 @@ class Launcher:
         self.lock = threading.Lock()
         self.messages: list[str] = []
         self.agents = [a.strip() for a in args.agents.split(",") if a.strip()]
+        self.agent_argv: dict[str, list[str]] = {}
+        self.restarts: dict[str, int] = {a: 0 for a in self.agents}
+        self.restart_logs: dict[str, list[str]] = {a: [] for a in self.agents}
 
     def say(self, text: str) -> None:
         self.messages.append(text)
@@ -130,7 +135,7 @@ class Launcher:
             return ""
 
     def _check_exits(self, started: bool) -> None:
-        for name, p in self.procs.items():
+        for name, p in list(self.procs.items()):
             code = p.poll()
             if code is None or name in self.exit_reported:
                 continue
@@ -143,7 +148,23 @@ class Launcher:
                     raise RuntimeError(f"{name} exited before kick-off (code {code}){': ' + why if why else ''}")
                 if name in self.agents:
                     t = self.status.sim_time if self.status else 0.0
-                    self.say(f"spl match: agent {name} stopped (code {code}) at t={t:.1f}s; the match goes on without it")
+                    if self.args.restart_crashed and code != 0:
+                        self.restart(name, t, code)
+                    else:
+                        self.say(f"spl match: agent {name} stopped (code {code}) at t={t:.1f}s; the match goes on without it")
+
+    def restart(self, name: str, t: float, code: int) -> None:
+        """Start a crashed agent again (without its fault injection), with a log of its own."""
+        self.restarts[name] += 1
+        log_name = f"{name}-restart{self.restarts[name]}"
+        argv = list(self.agent_argv[name])
+        if "--crash-at-tick" in argv:
+            i = argv.index("--crash-at-tick")
+            del argv[i:i + 2]
+        self._spawn(log_name, argv + ["--log-name", log_name], nice=AGENT_NICENESS)
+        self.restart_logs[name].append(os.path.join(self.run_dir, f"{log_name}.mcap"))
+        self.exit_reported.discard(log_name)
+        self.say(f"spl match: agent {name} stopped (code {code}) at t={t:.1f}s; restarted ({log_name})")
 
     def run(self) -> dict:
         a = self.args
@@ -192,6 +213,7 @@ class Launcher:
                 if robot == name:
                     argv += ["--param", item]
             # the field server is the critical path of every tick: agents yield the CPU to it
+            self.agent_argv[name] = argv
             self._spawn(name, argv, nice=AGENT_NICENESS)
         roles = {FIELD_SERVER_ROLE: "field-server", GAMECONTROLLER_ROLE: "gamecontroller"}
         for name in self.agents:
@@ -294,10 +316,13 @@ class Launcher:
             code = self.procs[name].returncode
             frames = int(field.get("frames_answered", {}).get(name, s.get("frames", 0)))
             tc = s.get("teamcomm") or {}
-            agents[name] = {"frames": frames, "restarts": 0, "exit_code": code, "falls": int(field.get("falls", {}).get(name, 0)),
+            agents[name] = {"frames": frames, "restarts": self.restarts[name], "exit_code": code, "falls": int(field.get("falls", {}).get(name, 0)),
                             "crashed": name in field.get("lost_agents", []) or code not in (0, None),
                             "teamcomm": {k: int(tc.get(k, 0)) for k in ("sent", "delivered", "dropped", "rejected")}}
         logs = {name: os.path.join(self.run_dir, f"{name}.mcap") for name in self.agents}
+        for name, extra in self.restart_logs.items():
+            for i, path in enumerate(extra, start=1):
+                logs[f"{name}-restart{i}"] = path
         logs["field"] = os.path.join(self.run_dir, "field.mcap")
         logs["gamecontroller"] = os.path.join(self.run_dir, "gamecontroller.mcap")
         sim = float(field.get("sim_seconds", 0.0))

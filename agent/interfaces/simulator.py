@@ -147,6 +147,10 @@ class SimulatorInterface:
         self.team_ready = team is None
         self.team_events = 0
         self.team_pending: list = []
+        self.joined_late = False
+        """This process joined a match already running (a restart): it cannot wait for what was
+        published before it subscribed, so it takes game states, truth and team messages as they come."""
+        self._truth_ahead: bytes | None = None
 
     def _next_frame(self) -> SensorFrame | None:
         link = self.link
@@ -178,7 +182,7 @@ class SimulatorInterface:
 
     def _game_state_for(self, seq: int, tick: int) -> None:
         link = self.link
-        if self.mode == "lockstep":
+        if self.mode == "lockstep" and not (self.joined_late and seq not in link.game_states):
             if not link.wait(lambda: seq in link.game_states or seq == 0, self.frame_timeout):
                 raise TimeoutError(f"game state {seq} never arrived")
             data = link.game_states.get(seq)
@@ -197,13 +201,18 @@ class SimulatorInterface:
         if self.mode == "lockstep":
             # the truth of a tick is published before its sensor frames: it is here or on its way
             while True:
-                sample = sub.recv()
-                raw = sample.payload.to_bytes()
+                if self._truth_ahead is not None:
+                    raw, self._truth_ahead = self._truth_ahead, None
+                else:
+                    raw = sub.recv().payload.to_bytes()
                 t = _peek_tick(raw)
                 if t == tick:
                     data = raw
                     break
                 if t > tick:
+                    if self.joined_late:
+                        self._truth_ahead = raw  # this one was missed while joining
+                        return None
                     raise RuntimeError(f"ground truth for tick {tick} was skipped (got {t})")
         else:
             while True:
@@ -222,7 +231,7 @@ class SimulatorInterface:
             # before the first message: the teammates' channels must be up to hear it
             team.wait_for_teammates(timeout=self.frame_timeout)
             self.team_ready = True
-        if self.mode == "lockstep":
+        if self.mode == "lockstep" and not self.joined_late:
             seqs = {p: s for p, s in enumerate(frame.team_sequences, start=1) if p != self.runtime.identity.player}
             if not team.wait_for(seqs, self.frame_timeout):
                 raise TimeoutError(f"team messages {team.last_wait_missing} never arrived")
@@ -245,6 +254,8 @@ class SimulatorInterface:
         frame = self._next_frame()
         if frame is None:
             return False
+        if self.last_tick < 0 and frame.tick > 0:
+            self.joined_late = True
         mem = self.runtime.memory
         mem.set(FrameInfo(tick=frame.tick, sim_time=frame.sim_time, camera_frame=frame.camera_frame, camera_index=frame.camera_index))
         mem.set(frame.sensors)

@@ -143,3 +143,20 @@ def test_replay_refuses_what_is_not_an_agent_log(matches, tmp_path):
     for path in (matches[0]["logs"]["field"], str(bad), str(tmp_path / "missing.mcap")):
         r = subprocess.run([sys.executable, "-m", "spl.cli", "replay", path], capture_output=True, text=True)
         assert r.returncode == 1 and "spl replay: error:" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_crashed_agent_can_be_restarted_and_rejoins(tmp_path):
+    s = match(tmp_path, 2, "--agents", "blue-4,red-1,red-3", "--halves", "1", "--half-seconds", "10",
+              "--ready-seconds", "3", "--crash-agent", "red-3@600", "--restart-crashed")
+    assert s["game_over"]
+    red3 = s["agents"]["red-3"]
+    assert red3["restarts"] == 1
+    ticks = round(s["sim_seconds"] / 0.01)
+    assert 601 + 100 < red3["frames"] < ticks  # it answered again after the restart
+    restarted = read_records(s["logs"]["red-3-restart1"], "/FrameInfo")
+    assert restarted and restarted[0][1].tick > 600
+    # the referee put it back on the field: its truth is active again at the end
+    last = read_records(s["logs"]["field"], "/truth")[-1][1].truth
+    assert next(r for r in last.robots if r.team == "red" and r.player == 3).active
+    final = read_records(s["logs"]["gamecontroller"], "/game_state")[-1][1]
+    assert final.team_info("red").penalties[2] == 0
