@@ -22,7 +22,7 @@ from agent.memory.blocks import GameState
 from field_server.referee import AutoReferee
 from field_server.world import TICK_SECONDS, FieldWorld, WalkNoise
 from logs.recorder import Recorder
-from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, Keys, Waker, agent_role
+from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, Keys, Waker, agent_role, undeclare_all
 from spl.protocol import ClockFrame, CommandFrame, ControllerReply, MatchStatus, PlacementCommand, RefereeEvent, SensorFrame, TruthFrame
 from spl.records import RecordError, decode, encode
 
@@ -434,13 +434,5 @@ class FieldServer:
 
     def close(self) -> None:
         self.waker.close()
-        for s in (*self._subs, self.command_sub, self.reply_sub):
-            try:
-                s.undeclare()
-            except Exception:
-                pass
-        try:
-            self.token.undeclare()
-        except Exception:
-            pass
+        undeclare_all(*self._subs, self.command_sub, self.reply_sub, self.token)
         self.world.close()

@@ -23,7 +23,7 @@ import numpy as np
 
 
 @contextlib.contextmanager
-def _quiet_stdout():
+def quiet_stdout():
     """PyBullet prints banners on the process's stdout from C; keep stdout clean for JSON output."""
     try:
         sys.stdout.flush()
@@ -41,7 +41,7 @@ def _quiet_stdout():
         os.close(devnull)
 
 
-with _quiet_stdout():
+with quiet_stdout():
     import pybullet
     from pybullet_utils import bullet_client
 
@@ -162,7 +162,7 @@ class FieldWorld:
         self.geometry = geometry
         self.settings = settings or PhysicsSettings()
         self.rng = rng
-        with _quiet_stdout():
+        with quiet_stdout():
             self.p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
         p = self.p
         p.setGravity(0, 0, -9.81)

@@ -17,7 +17,7 @@ import zenoh
 from gamecontroller.state_machine import GameController, MatchRules
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
-from spl.bus import GAMECONTROLLER_ROLE, BusError, Endpoints, Keys, check_endpoint, check_match_id, open_session
+from spl.bus import GAMECONTROLLER_ROLE, BusError, undeclare_all, Endpoints, Keys, check_endpoint, check_match_id, open_session
 from spl.cliutil import ArgumentParser, fail, positive_float, write_json_atomic
 from spl.protocol import ClockFrame, ControllerReply, RefereeEvent
 from spl.records import RecordError, decode, encode
@@ -92,15 +92,7 @@ class ControllerNode:
             self.handle(item)
 
     def close(self) -> None:
-        for s in self._subs:
-            try:
-                s.undeclare()
-            except Exception:
-                pass
-        try:
-            self.token.undeclare()
-        except Exception:
-            pass
+        undeclare_all(*self._subs, self.token)
 
 
 def command(argv: list[str]) -> int:

@@ -223,3 +223,14 @@ class Waker:
         with self._cv:
             self._closed = True
             self._cv.notify()
+
+
+def undeclare_all(*entities) -> None:
+    """Undeclare subscribers, publishers and tokens, ignoring the ones already gone (shutdown)."""
+    for e in entities:
+        if e is None:
+            continue
+        try:
+            e.undeclare()
+        except Exception:
+            pass

@@ -22,7 +22,7 @@ from agent.memory.blocks import FrameInfo, GameState, MotionCommand, RobotIdenti
 from agent.runtime import AgentRuntime
 from logs.recorder import Recorder
 from teamcomm.channel import TeamChannel
-from spl.bus import FIELD_SERVER_ROLE, Keys, Waker, agent_role
+from spl.bus import FIELD_SERVER_ROLE, Keys, Waker, agent_role, undeclare_all
 from spl.protocol import CommandFrame, SensorFrame, TruthFrame
 from spl.records import RecordError, decode, encode
 
@@ -96,17 +96,7 @@ class SimulatorLink:
 
     def close(self) -> None:
         self.waker.close()
-        for s in (*self._subs, self.sensor_sub, self.truth_sub):
-            if s is None:
-                continue
-            try:
-                s.undeclare()
-            except Exception:
-                pass
-        try:
-            self.token.undeclare()
-        except Exception:
-            pass
+        undeclare_all(*self._subs, self.sensor_sub, self.truth_sub, self.token)
 
 
 def _peek_tick(data: bytes) -> int:

@@ -13,7 +13,6 @@ against interpolation time with the fit is written beside the model file (or to 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
 import os
@@ -69,32 +68,12 @@ class KickResult:
         }
 
 
-@contextlib.contextmanager
-def _quiet_native_stdout():
-    """Silence what native code (PyBullet's connect banner) writes to fd 1, so --json stays parseable."""
-    sys.stdout.flush()
-    try:
-        saved = os.dup(1)
-    except OSError:
-        yield
-        return
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
-
-
 class KickRig:
     """One robot and the ball in a FieldWorld, kicking through the MotionEngine."""
 
     def __init__(self, seed: int, model: KickDistanceModel):
         self.rng = np.random.default_rng(seed)
-        with _quiet_native_stdout():
-            self.world = FieldWorld(np.random.default_rng(seed + 1))
+        self.world = FieldWorld(np.random.default_rng(seed + 1))
         self.model = model
         self.harness = MotionHarness(self.world, self._engine, np.random.default_rng(seed + 2), x=-1500.0, y=0.0, theta=0.0,
                                      percept_noise=PerceptNoise(position_sigma=3.0))
