@@ -78,6 +78,7 @@ DEFAULT_PARAMETERS: dict[str, Any] = {
     # outlier gates: Mahalanobis^2 of the innovation, by measurement dimension
     "gate_2d": CHI2_999[2],
     "gate_4d": CHI2_999[4],
+    "gate_1d": CHI2_999[1],
     # false-detection model: probability that a unique percept is false, and the density of
     # false percepts over their measurement space (range/bearing: 7 m x 2 pi; x/y: the carpet)
     "false_detection_probability": 0.05,
@@ -93,6 +94,8 @@ DEFAULT_PARAMETERS: dict[str, Any] = {
     "odometry_turn_per_mm": 0.0001,
     "odometry_position_floor": 5.0,
     "odometry_heading_floor": 0.01,
+    # in contact with another robot (pushing, blocked) the walk may not move the robot at all
+    "odometry_contact_ratio": 1.0,
     # ball motion: constant rolling-friction deceleration, random acceleration noise
     "ball_friction_deceleration": 500.0,
     "ball_position_noise": 20.0,
@@ -108,6 +111,7 @@ DEFAULT_PARAMETERS: dict[str, Any] = {
     "min_line_sigma": 20.0,
     "min_line_length": 200.0,
     "line_extent_margin": 250.0,
+    "line_angle_margin": 0.15,
     # teammates' shared ball
     "shared_ball_max_age": 1.0,
     "shared_ball_covariance_scale": 1.5,
@@ -129,8 +133,28 @@ DEFAULT_PARAMETERS: dict[str, Any] = {
     "consistency_rate": 0.08,
     "kidnap_consistency": 0.15,
     "kidnap_min_observations": 20,
+    # intersection kinds that count for the consistency (the real vision's L and T are mostly
+    # false: robots' feet and centre-circle arcs)
+    "consistency_intersection_kinds": "X",
+    "kidnap_frames": 20,
     "kidnap_position_sigma": 700.0,
-    "kidnap_heading_sigma": 0.4,
+    "kidnap_heading_sigma": 0.25,
+    # optional pose uncertainty floor (0: off). A floor lets true landmarks correct a drifted
+    # pose sooner but gives the false ones the same extra gain; off measured best overall
+    "min_position_sigma": 0.0,
+    "min_heading_sigma": 0.0,
+    # a whole goal is only taken as one when the seen post-to-post distance matches the goal
+    # width (robots of the goal's colour merged into a post shorten its distance)
+    "goal_width_tolerance": 250.0,
+    "goal_width_tolerance_ratio": 0.05,
+    # a whole goal seeds a model only while the belief is doubtful: consistency below this, or
+    # the best model not well localized
+    "seed_max_consistency": 0.5,
+    # a single post updates with its bearing only (the real vision's post distances are off by
+    # metres when the post's base is hidden or merged with a robot; bearings stay within a degree)
+    "post_bearing_only": True,
+    # intersection kinds used at all (the real vision's L and T are mostly false detections)
+    "intersection_kinds": "X",
     # spread belief (unknown pose): grid of models
     "spread_position_sigma": 1000.0,
     "spread_heading_sigma": 0.9,
@@ -160,6 +184,7 @@ class MultiModelFilter:
         self.consistency = 1.0
         self.landmarks_since_reset = 0
         self.ball_reject_streak = 0
+        self.inconsistent_frames = 0
         self.used = 0
         self.rejected = 0
         self.lost = False
@@ -207,6 +232,7 @@ class MultiModelFilter:
         self.consistency = 1.0
         self.landmarks_since_reset = 0
         self.ball_reject_streak = 0
+        self.inconsistent_frames = 0
         self.events.append(event)
 
     def add(self, hypotheses: list[Hypothesis], event: str) -> None:
@@ -247,8 +273,10 @@ class MultiModelFilter:
         return (c * dx + s * dy, -s * dx + c * dy)
 
     # ------------------------------------------------------------------------- time update ---
-    def predict(self, dx: float, dy: float, dtheta: float, dt: float) -> None:
-        """Odometry (robot-frame motion since the last frame) and ball rolling friction over dt."""
+    def predict(self, dx: float, dy: float, dtheta: float, dt: float, contact: bool = False) -> None:
+        """Odometry (robot-frame motion since the last frame) and ball rolling friction over dt.
+        `contact`: the robot touches another one, so its walk may not have moved it (the
+        translation noise uses `odometry_contact_ratio`)."""
         if self.count == 0 or dt <= 0.0 and dx == 0.0 and dy == 0.0 and dtheta == 0.0:
             return
         p = self.p
@@ -278,8 +306,10 @@ class MultiModelFilter:
             return out
 
         rt = math.sqrt(max(dt, 0.0))
-        s_fwd = p["odometry_forward_ratio"] * abs(dx) + 0.5 * p["odometry_side_ratio"] * abs(dy) + p["odometry_position_floor"] * rt
-        s_side = p["odometry_side_ratio"] * abs(dy) + 0.5 * p["odometry_forward_ratio"] * abs(dx) + p["odometry_position_floor"] * rt
+        fr = max(p["odometry_forward_ratio"], p["odometry_contact_ratio"]) if contact else p["odometry_forward_ratio"]
+        sr = max(p["odometry_side_ratio"], p["odometry_contact_ratio"]) if contact else p["odometry_side_ratio"]
+        s_fwd = fr * abs(dx) + 0.5 * sr * abs(dy) + p["odometry_position_floor"] * rt
+        s_side = sr * abs(dy) + 0.5 * fr * abs(dx) + p["odometry_position_floor"] * rt
         s_th = (
             p["odometry_turn_ratio"] * abs(dtheta)
             + p["odometry_turn_per_mm"] * math.hypot(dx, dy)
@@ -300,6 +330,7 @@ class MultiModelFilter:
         q[:, BALL_VX, BALL_VX] = q[:, BALL_VY, BALL_VY] = qv
         self.means, self.covs = ukf.predict(self.means, self.covs, fx, q, self.w7, STATE_ANGLES)
         self.means[:, THETA] = ukf.wrap_angle(self.means[:, THETA])
+        self._apply_pose_floor()
         # a ball lost for long stays bounded (its sigma never exceeds ball_lost_sigma)
         lim = p["ball_lost_sigma"] ** 2
         for i in (BALL_X, BALL_Y):
@@ -308,6 +339,17 @@ class MultiModelFilter:
                 f = np.sqrt(lim / self.covs[over, i, i])
                 self.covs[over, i, :] *= f[:, None]
                 self.covs[over, :, i] *= f[:, None]
+
+    def _apply_pose_floor(self) -> None:
+        """Raise each model's x, y and heading variances to the floor (added on the diagonal, so
+        the covariance stays positive definite)."""
+        for i, floor in ((X, self.p["min_position_sigma"]), (Y, self.p["min_position_sigma"]), (THETA, self.p["min_heading_sigma"])):
+            if floor <= 0.0:
+                continue
+            short = floor * floor - self.covs[:, i, i]
+            grow = short > 0.0
+            if grow.any():
+                self.covs[grow, i, i] += short[grow]
 
     # ------------------------------------------------------------------ weights and mixture ---
     def _normalize(self) -> None:
@@ -480,6 +522,7 @@ class MultiModelFilter:
         label: str,
         valid: np.ndarray | None = None,
         unique_when_localized: bool = True,
+        counts_for_consistency: bool = True,
     ) -> None:
         """Split every model over `candidates` landmarks plus a false detection (report eq. 6).
 
@@ -507,7 +550,8 @@ class MultiModelFilter:
         false_lw = log_w + log_clutter
         localized = self.well_localized() if unique_when_localized else np.zeros(k, dtype=bool)
         best = int(np.argmax(self.weights))
-        self._note_landmark(bool(ok[best].any()))
+        if counts_for_consistency:
+            self._note_landmark(bool(ok[best].any()))
 
         if localized.all():
             # every model is well localized: each takes its most likely landmark, or none
@@ -631,12 +675,16 @@ class MultiModelFilter:
             self.means[i, BALL_X:BALL_Y + 1] = mean[row, 3:5]
             self.means[i, BALL_VX:BALL_VY + 1] = 0.0
 
-    def observe_whole_goal(self, colour: str, left: tuple[float, float, float, float], right: tuple[float, float, float, float]) -> None:
+    def observe_whole_goal(self, colour: str, left: tuple[float, float, float, float], right: tuple[float, float, float, float]) -> bool:
         """Both posts of one goal: (distance, bearing, distance sigma, bearing sigma) of the left
-        and the right post as seen facing the goal. Unique; when no model explains it, a model is
-        seeded at the pose computed from the two posts."""
+        and the right post as seen facing the goal. Unique; when no model explains it and the
+        belief is doubtful, a model is seeded at the pose computed from the two posts. Returns
+        False (nothing done) when the posts are not a goal's width apart."""
         if self.count == 0:
-            return
+            return False
+        if not self.plausible_goal(left, right):
+            self.events.append("goal:implausible")
+            return False
         lp = self.table.post_xy[(colour, "left")]
         rp = self.table.post_xy[(colour, "right")]
         rl = self._rb_noise(left[2], left[3], left[0])
@@ -648,8 +696,25 @@ class MultiModelFilter:
         accepted = self.update_unique(
             lambda pts: two_posts(pts, lp, rp), z, r, (1, 3), 2.0 * self._log_clutter_rb, self.p["gate_4d"],
         )
-        if not accepted.any():
+        if not accepted.any() and self.doubtful():
             self._seed_from_goal(z, r, lp, rp)
+        return True
+
+    def plausible_goal(self, left: tuple[float, float, float, float], right: tuple[float, float, float, float]) -> bool:
+        """Whether two posts seen at (distance, bearing, ...) are as far apart as a goal is wide."""
+        ax, ay = left[0] * math.cos(left[1]), left[0] * math.sin(left[1])
+        bx, by = right[0] * math.cos(right[1]), right[0] * math.sin(right[1])
+        width = self.field.goal_width
+        tol = self.p["goal_width_tolerance"] + self.p["goal_width_tolerance_ratio"] * max(left[0], right[0])
+        return abs(math.hypot(ax - bx, ay - by) - width) <= tol
+
+    def doubtful(self) -> bool:
+        """The belief may be wrong: the best model is not well localized, or it has been
+        rejecting the landmarks (consistency below `seed_max_consistency`)."""
+        b = self.best()
+        if b < 0:
+            return True
+        return self.consistency < self.p["seed_max_consistency"] or not bool(self.well_localized()[b])
 
     def _seed_from_goal(self, z: np.ndarray, r: np.ndarray, lp, rp) -> None:
         pts = ukf.sigma_points(z[None], r[None], self.w4)
@@ -696,23 +761,37 @@ class MultiModelFilter:
         )
 
     def observe_post(self, colour: str, side: str, distance: float, bearing: float, distance_sigma: float, bearing_sigma: float) -> None:
-        """One goal post of a known colour: M = 2 candidates (1 when the side is known). Always splits."""
+        """One goal post of a known colour: M = 2 candidates (1 when the side is known). Always
+        splits. With `post_bearing_only` the measurement is the bearing alone."""
         if self.count == 0:
             return
         sides = [side] if side in ("left", "right") else ["left", "right"]
         xy = np.array([self.table.post_xy[(colour, s)] for s in sides])
         lx = xy[None, :, 0, None]
         ly = xy[None, :, 1, None]
+        r = self._rb_noise(distance_sigma, bearing_sigma, distance)
+        if self.p["post_bearing_only"]:
+            self.update_ambiguous(
+                lambda pts: range_bearing(pts, lx, ly)[..., 1:], len(sides), np.array([bearing]),
+                r[1:, 1:], (0,), -math.log(2.0 * math.pi), self.p["gate_1d"], "post", unique_when_localized=False,
+            )
+            return
         self.update_ambiguous(
             lambda pts: range_bearing(pts, lx, ly), len(sides), np.array([distance, bearing]),
-            self._rb_noise(distance_sigma, bearing_sigma, distance), RANGE_BEARING_ANGLES,
-            self._log_clutter_rb, self.p["gate_2d"], "post", unique_when_localized=False,
+            r, RANGE_BEARING_ANGLES, self._log_clutter_rb, self.p["gate_2d"], "post", unique_when_localized=False,
         )
 
     def observe_intersection(self, kind: str, distance: float, bearing: float, distance_sigma: float, bearing_sigma: float) -> None:
         """A line intersection; candidates are the field's intersections of the seen kind
-        (L: 8, T: 6, X: 2), or all 16 when the kind is not one of those."""
+        (L: 8, T: 6, X: 2), or all 16 when the kind is not one of those. Kinds not in
+        `intersection_kinds` are ignored."""
         if self.count == 0:
+            return
+        allowed = self.p["intersection_kinds"]
+        if kind in ("L", "T", "X"):
+            if kind not in allowed:
+                return
+        elif not all(k in allowed for k in "LTX"):
             return
         key = kind if kind in ("L", "T", "X") else "any"
         xy = self.table.intersection_xy[key]
@@ -722,11 +801,14 @@ class MultiModelFilter:
             lambda pts: range_bearing(pts, lx, ly), len(xy), np.array([distance, bearing]),
             self._rb_noise(distance_sigma, bearing_sigma, distance), RANGE_BEARING_ANGLES,
             self._log_clutter_rb, self.p["gate_2d"], "intersection",
+            counts_for_consistency=key in self.p["consistency_intersection_kinds"],
         )
 
     def observe_line(self, x1: float, y1: float, x2: float, y2: float, sigma: float) -> None:
         """A straight line segment (robot-relative ends): M = 11 candidate field lines, each
-        only where the segment, placed with the model's mean pose, lies along that line's extent."""
+        only where the segment, placed with the model's mean pose, lies along that line's extent
+        and runs in that line's direction (within `line_angle_margin` + 2 x the seen direction's
+        and the model's heading sigmas)."""
         if self.count == 0:
             return
         length = math.hypot(x2 - x1, y2 - y1)
@@ -743,6 +825,16 @@ class MultiModelFilter:
         far = max(math.hypot(x1, y1), math.hypot(x2, y2))
         margin = self.p["line_extent_margin"] + 2.0 * pos_sigma + 2.0 * far * np.sqrt(self.covs[:, THETA, THETA])
         valid = segment_fits_lines(self.means, t, np.array([[x1, y1], [x2, y2]]), margin)
+        # the seen direction must match the candidate's: the foot point of a line passing close
+        # to the robot carries almost no direction, so without this test a false line through
+        # the robot would fit every field line near the robot
+        s_dir = math.sqrt(2.0) * max(sigma, self.p["min_line_sigma"]) / length
+        tol = self.p["line_angle_margin"] + 2.0 * (s_dir + np.sqrt(self.covs[:, THETA, THETA]))
+        seen = self.means[:, THETA] + math.atan2(y2 - y1, x2 - x1)
+        field_dir = np.arctan2(t.line_u[:, 1], t.line_u[:, 0])
+        dd = ukf.wrap_angle(2.0 * (seen[:, None] - field_dir[None, :])) / 2.0
+        if self.p["line_angle_margin"] < 0.5 * math.pi:
+            valid &= np.abs(dd) < tol[:, None]
         self.update_ambiguous(
             lambda pts: line_foot(pts, ax, ay, ux, uy), len(t.line_length), z, r, (),
             self._log_clutter_xy, self.p["gate_2d"], "line", valid=valid,
@@ -805,15 +897,19 @@ class MultiModelFilter:
 
     # ------------------------------------------------------------------------ results ---
     def check_kidnap(self) -> bool:
-        """When the best model has rejected most recent landmark percepts, widen every model's
+        """When the best model has rejected most recent landmark percepts (consistency under
+        `kidnap_consistency` for `kidnap_frames` calls in a row, one call per frame), widen every model's
         pose (position by `kidnap_position_sigma`, heading by `kidnap_heading_sigma`) so the next
         lines, intersections and posts split them again. Recovery from a displacement beyond that
         comes from the pose seeded by a whole goal no model explains (`observe_whole_goal`)."""
-        if (
+        low = (
             self.count
             and self.landmarks_since_reset >= self.p["kidnap_min_observations"]
             and self.consistency < self.p["kidnap_consistency"]
-        ):
+        )
+        self.inconsistent_frames = self.inconsistent_frames + 1 if low else 0
+        if self.inconsistent_frames >= self.p["kidnap_frames"]:
+            self.inconsistent_frames = 0
             sp, sh = self.p["kidnap_position_sigma"], self.p["kidnap_heading_sigma"]
             self.covs[:, X, X] += sp * sp
             self.covs[:, Y, Y] += sp * sp

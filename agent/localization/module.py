@@ -31,6 +31,7 @@ from agent.memory.blocks import (
     GoalPercept,
     MotionRequest,
     RobotIdentity,
+    RobotPercept,
     RobotPose,
     SensorReadings,
     TeamMessagesIn,
@@ -51,12 +52,23 @@ MODULE_PARAMETERS = {
     # per-frame caps (CPU bound): the longest lines and the nearest intersections are used
     "max_lines_per_frame": 4,
     "max_intersections_per_frame": 3,
+    # field features the vision reports on other robots (white bodies) or on the centre circle
+    # (arcs taken for straight lines) are not used: a line whose segment passes within
+    # `robot_line_clearance` of a seen robot, an intersection within `robot_intersection_clearance`
+    # of one, a line whose both ends lie on the seen centre circle (within `circle_line_margin`)
+    "robot_line_clearance": 350.0,
+    "robot_intersection_clearance": 400.0,
+    "circle_line_margin": 250.0,
+    # odometry is unreliable while another robot is this close: a teammate's communicated pose
+    # (message younger than `contact_message_age`) or a robot seen in front of the feet
+    "contact_distance": 400.0,
+    "contact_message_age": 1.0,
 }
 
 
 class MultiModelLocalization(Module):
     requires = (FrameInfo, SensorReadings, GameState, RobotIdentity, BallPercept, GoalPercept, FieldFeaturePercept)
-    uses = (TeamMessagesIn, MotionRequest)
+    uses = (TeamMessagesIn, MotionRequest, RobotPercept)
     provides = (RobotPose, BallModel, LocalizationModels)
     thread = COGNITION
     parameters = MODULE_PARAMETERS
@@ -187,7 +199,7 @@ class MultiModelLocalization(Module):
         self._body_events(sensors, dt, penalized)
         self._was_penalized = penalized
         if not penalized and not self._picked_up:
-            f.predict(dx, dy, dth, dt)
+            f.predict(dx, dy, dth, dt, contact=self._in_contact(ident, now))
             self._kicks(sensors, now)
             self._percepts(now)
             self._shared_balls(ident, now)
@@ -234,15 +246,52 @@ class MultiModelLocalization(Module):
         feats = self.memory.get(FieldFeaturePercept)
         if feats.centre_circle_seen:
             f.observe_centre_circle(feats.centre_circle_x, feats.centre_circle_y, feats.centre_circle_sigma)
-        inters = sorted(feats.intersections, key=lambda i: i.distance if i.distance > 0 else math.hypot(i.rel_x, i.rel_y))
+        robots = [(r.rel_x, r.rel_y) for r in self.memory.get(RobotPercept).robots]
+        ri = self.params["robot_intersection_clearance"]
+        inters = [i for i in feats.intersections if not any(math.hypot(i.rel_x - x, i.rel_y - y) < ri for x, y in robots)]
+        inters = sorted(inters, key=lambda i: i.distance if i.distance > 0 else math.hypot(i.rel_x, i.rel_y))
         for it in inters[: self.params["max_intersections_per_frame"]]:
             d, b = it.distance, it.bearing
             if d <= 0.0:
                 d, b = math.hypot(it.rel_x, it.rel_y), math.atan2(it.rel_y, it.rel_x)
             f.observe_intersection(it.kind, d, b, it.distance_sigma, it.bearing_sigma)
-        lines = sorted(feats.lines, key=lambda ln: -math.hypot(ln.x2 - ln.x1, ln.y2 - ln.y1))
+        lines = [ln for ln in feats.lines if not self._spurious_line(ln, robots, feats)]
+        lines = sorted(lines, key=lambda ln: -math.hypot(ln.x2 - ln.x1, ln.y2 - ln.y1))
         for ln in lines[: self.params["max_lines_per_frame"]]:
             f.observe_line(ln.x1, ln.y1, ln.x2, ln.y2, ln.sigma)
+
+    def _in_contact(self, ident: RobotIdentity, now: float) -> bool:
+        """Another robot within `contact_distance`: a teammate by its last message, or any seen robot."""
+        d = self.params["contact_distance"]
+        if any(math.hypot(r.rel_x, r.rel_y) < d for r in self.memory.get(RobotPercept).robots):
+            return True
+        b = self.filter.best()
+        if b < 0:
+            return False
+        x, y = self.filter.means[b, X], self.filter.means[b, Y]
+        for m in self.memory.get(TeamMessagesIn).latest:
+            if m.player == ident.player or m.penalized or now - m.sent_time > self.params["contact_message_age"]:
+                continue
+            if math.hypot(m.x - x, m.y - y) < d:
+                return True
+        return False
+
+    def _spurious_line(self, ln, robots, feats: FieldFeaturePercept) -> bool:
+        """A seen line passing next to a seen robot, or lying on the seen centre circle."""
+        clear = self.params["robot_line_clearance"]
+        ex, ey = ln.x2 - ln.x1, ln.y2 - ln.y1
+        l2 = ex * ex + ey * ey
+        for x, y in robots:
+            t = 0.0 if l2 <= 0.0 else min(max(((x - ln.x1) * ex + (y - ln.y1) * ey) / l2, 0.0), 1.0)
+            if math.hypot(ln.x1 + t * ex - x, ln.y1 + t * ey - y) < clear:
+                return True
+        if feats.centre_circle_seen:
+            cx, cy = feats.centre_circle_x, feats.centre_circle_y
+            r = self.filter.field.centre_circle_radius
+            m = self.params["circle_line_margin"]
+            if abs(math.hypot(ln.x1 - cx, ln.y1 - cy) - r) < m and abs(math.hypot(ln.x2 - cx, ln.y2 - cy) - r) < m:
+                return True
+        return False
 
     def _shared_balls(self, ident: RobotIdentity, now: float) -> None:
         msgs = self.memory.get(TeamMessagesIn).messages

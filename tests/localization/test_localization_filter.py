@@ -73,7 +73,9 @@ def test_outlier_leaves_model_unchanged():
 
 
 def test_ambiguous_line_splits_into_m_plus_one_weighted_models():
-    params = {"max_models": 64, "max_models_during_split": 64, "merge_distance": 0.0, "min_weight": 0.0, "split_prune_ratio": 1e-300}
+    # the direction test is switched off so that every field line is a candidate
+    params = {"max_models": 64, "max_models_during_split": 64, "merge_distance": 0.0, "min_weight": 0.0, "split_prune_ratio": 1e-300,
+              "line_angle_margin": math.pi}
     f = one_model(pose=(0.0, 0.0, 0.0), sigma=(20000.0, 20000.0, 0.4), params=params)
     prior_mean, prior_cov = f.means.copy(), f.covs.copy()
     (x1, y1), (x2, y2) = (1000.0, -400.0), (1000.0, 400.0)
@@ -105,15 +107,16 @@ def test_well_localized_line_updates_as_unique():
     assert abs(f.means[0][0] - true[0]) < 60.0
 
 
-def test_post_always_splits_even_when_localized():
-    params = {"merge_distance": 0.0, "split_prune_ratio": 1e-300, "min_weight": 0.0}
+@pytest.mark.parametrize("bearing_only,min_weight", [(False, 0.99), (True, 0.95)])
+def test_post_always_splits_even_when_localized(bearing_only, min_weight):
+    params = {"merge_distance": 0.0, "split_prune_ratio": 1e-300, "min_weight": 0.0, "post_bearing_only": bearing_only}
     f = one_model(pose=TRUE, sigma=(60.0, 60.0, 0.03), params=params)
     d, b = rb(TRUE, *f.table.post_xy[("yellow", "left")])
     f.observe_post("yellow", "unknown", d, b, 60.0, 0.02)
     # the right post lies outside the gate; the left-post copy and the false-detection copy remain
     assert f.count == 2
     assert sorted(f.origins) == ["split:post", "test"]
-    assert f.weights[f.origins.index("split:post")] > 0.99
+    assert f.weights[f.origins.index("split:post")] > min_weight
 
 
 def test_merging_two_nearly_identical_models():
@@ -182,6 +185,8 @@ def test_shared_ball_and_own_ball_constrain_the_pose():
 
 def test_whole_goal_no_model_explains_seeds_a_model():
     f = one_model(pose=(-2000.0, -1000.0, math.pi), sigma=(80.0, 80.0, 0.03))
+    # the belief has been rejecting the landmarks: seeding is allowed
+    f.consistency = 0.2
     lp, rp = f.table.post_xy[("yellow", "left")], f.table.post_xy[("yellow", "right")]
     zl, zr = rb(TRUE, *lp), rb(TRUE, *rp)
     f.observe_whole_goal("yellow", (*zl, 50.0, 0.02), (*zr, 50.0, 0.02))
