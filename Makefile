@@ -14,8 +14,11 @@ $(STAMP): pyproject.toml
 	$(VENV)/bin/python -m pip install -q -e '.[test]'
 	touch $(STAMP)
 
+# the full stack (vision, UKF, kick engine, team messages), two short halves: a few minutes here
+MATCH_ARGS ?= --half-seconds 30
+
 match: venv
-	$(VENV)/bin/spl match $(ARGS)
+	$(VENV)/bin/spl match $(MATCH_ARGS) $(ARGS)
 
 test: venv
 	$(VENV)/bin/python -m pytest -q $(ARGS)

@@ -75,8 +75,8 @@ camera images are logged by the interface at a chosen rate (they are 600 KB each
 
 @dataclass
 class AgentConfig:
-    perception: str = "oracle"
-    world_model: str = "simple"
+    perception: str = "vision"
+    world_model: str = "ukf"
     motion: str = "engine"
     """MotionCommand provider: "engine" (IK walk + kick engine) or "basic"."""
     providers: dict[str, str] = field(default_factory=dict)

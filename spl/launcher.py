@@ -44,8 +44,8 @@ def radio_argv(args: argparse.Namespace) -> list[str]:
     return out
 
 ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
-DEFAULT_PERCEPTION = "oracle"
-DEFAULT_WORLD_MODEL = "simple"
+DEFAULT_PERCEPTION = "vision"
+DEFAULT_WORLD_MODEL = "ukf"
 AGENT_NICENESS = 15
 """Agents run at a lower CPU priority than the field server and game controller (see ARCHITECTURE.md)."""
 

@@ -64,7 +64,7 @@ def test_vision_and_ukf_match_sees_the_ball_where_it_is(tmp_path):
 @pytest.fixture(scope="module")
 def sharing(tmp_path_factory):
     out = tmp_path_factory.mktemp("sharing")
-    common = ["--agents", "blue-4,blue-2,blue-3,red-4", "--world-model", "ukf", "--halves", "1", "--half-seconds", "30",
+    common = ["--agents", "blue-4,blue-2,blue-3,red-4", "--perception", "oracle", "--world-model", "ukf", "--halves", "1", "--half-seconds", "30",
               "--ready-seconds", "5", "--seed", "4"]
     for spec in BALL_ONLY + ["blue-4:OraclePerception.robot_rate=0"]:
         common += ["--agent-param", spec]
@@ -106,7 +106,7 @@ def teamcomm_events(path):
 @pytest.fixture(scope="module")
 def lossy(tmp_path_factory):
     out = tmp_path_factory.mktemp("lossy")
-    common = ["--halves", "1", "--half-seconds", "12", "--ready-seconds", "3", "--seed", "21"]
+    common = ["--halves", "1", "--half-seconds", "12", "--ready-seconds", "3", "--seed", "21", "--perception", "oracle", "--world-model", "simple"]
     a = match(out, *common, "--loss", "0.3")
     b = match(out, *common, "--loss", "0.3")
     burst = match(out, *common, "--burst")

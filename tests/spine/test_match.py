@@ -17,8 +17,13 @@ def spl(*args, timeout=600):
     return subprocess.run([sys.executable, "-m", "spl.cli", *args], capture_output=True, text=True, timeout=timeout)
 
 
+FAST = ("--perception", "oracle", "--world-model", "simple")
+"""The spine's matches are fast games: oracle percepts and the simple filter."""
+
+
 def match(tmp, seed, *extra):
-    r = spl("match", "--json", "--seed", str(seed), "--out", str(tmp), *extra)
+    stack = () if "--perception" in extra else FAST
+    r = spl("match", "--json", "--seed", str(seed), "--out", str(tmp), *stack, *extra)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 
@@ -160,3 +165,14 @@ def test_a_crashed_agent_can_be_restarted_and_rejoins(tmp_path):
     assert next(r for r in last.robots if r.team == "red" and r.player == 3).active
     final = read_records(s["logs"]["gamecontroller"], "/game_state")[-1][1]
     assert final.team_info("red").penalties[2] == 0
+
+
+def test_the_full_stack_is_deterministic_too(tmp_path):
+    args = ("--agents", "blue-4,red-4", "--perception", "vision", "--world-model", "ukf", "--halves", "1",
+            "--half-seconds", "6", "--ready-seconds", "3")
+    a = match(tmp_path, 8, *args)
+    b = match(tmp_path, 8, *args)
+    assert deterministic_part(a) == deterministic_part(b)
+    pa = [(t, p.seen, p.rel_x, p.rel_y) for t, p in read_records(a["logs"]["red-4"], "/BallPercept")]
+    pb = [(t, p.seen, p.rel_x, p.rel_y) for t, p in read_records(b["logs"]["red-4"], "/BallPercept")]
+    assert pa == pb and any(seen for _, seen, _, _ in pa)

@@ -96,7 +96,7 @@ def test_the_shipped_configurations_build():
     from agent.runtime import AgentRuntime
 
     for wm, providers in WORLD_MODEL_PROVIDERS.items():
-        names = AgentRuntime(RobotIdentity(), AgentConfig(world_model=wm), seed=1).module_names()
+        names = AgentRuntime(RobotIdentity(), AgentConfig(perception="oracle", world_model=wm), seed=1).module_names()
         provider = providers["RobotPose"]
         assert provider in names
         assert names.index(provider) < names.index("BasicSoccerBehaviour")
