@@ -4,7 +4,8 @@
 with the `/truth` frames of `field.mcap` at the same simulated time and reports pose error
 (median and 90th percentile, mm and degrees), ball belief error, ball percept ground error, and the
 share of frames each agent saw the ball. Only frames in the playing state are counted when the
-game controller's log is there (robots are carried around by the referee otherwise).
+game controller's log is there (robots are carried around by the referee otherwise), and not
+frames in which the robot lies on the ground.
 """
 
 from __future__ import annotations
@@ -69,8 +70,8 @@ def agent_accuracy(run_dir: str, agent: str, settle: float = 2.0) -> dict:
         if gt is None or not counted(t):
             continue
         me = next((r for r in gt.robots if r.team == team and r.player == player), None)
-        if me is None or not me.active:
-            continue
+        if me is None or not me.active or me.fallen:
+            continue  # a fallen robot has no standing pose to compare
         frames += 1
         pos_err.append(math.hypot(pose.x - me.x, pose.y - me.y))
         ang_err.append(abs(math.degrees(_wrap(pose.theta - me.theta))))

@@ -201,8 +201,11 @@ class MultiModelLocalization(Module):
         if not penalized and not self._picked_up:
             f.predict(dx, dy, dth, dt, contact=self._in_contact(ident, now))
             self._kicks(sensors, now)
-            self._percepts(now)
-            self._shared_balls(ident, now)
+            if not sensors.fallen:
+                # a lying robot's camera looks along the carpet from an unknown height and angle:
+                # its percepts are not trusted until it stands again
+                self._percepts(now)
+                self._shared_balls(ident, now)
             f.check_kidnap()
         self._publish(now)
 
