@@ -31,7 +31,7 @@ from agent.runtime import AgentRuntime
 from logs.reader import LogError, iter_messages, read_metadata
 from logs.recorder import Recorder
 from spl.cliutil import ArgumentParser, fail
-from spl.records import RecordError, record_type, to_dict
+from spl.records import RecordError, to_dict
 
 PERCEPT_BLOCKS = (BallPercept, GoalPercept, FieldFeaturePercept, RobotPercept)
 
@@ -123,11 +123,6 @@ def replay(path: str, source: str = "percepts", overrides: dict | None = None, o
                 if source == "images" and name == "CameraImage" and not block.data:
                     continue
                 mem.set(block)
-            elif name not in input_names:
-                try:
-                    record_type(m.schema)
-                except RecordError:
-                    pass
         if pending:
             finish_tick()
     finally:
