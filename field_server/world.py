@@ -88,8 +88,8 @@ class PhysicsSettings:
     ball_angular_damping: float = 0.0
     fall_force: float = 120.0
     """N: horizontal push on a torso above which the robot starts losing its balance."""
-    fall_load: float = 45.0
-    """N*s: accumulated push beyond `fall_force` that makes it fall (~0.35 s of a saturated push)."""
+    fall_load: float = 80.0
+    """N*s: accumulated push beyond `fall_force` that makes it fall (~0.6 s of a saturated push)."""
     fall_recovery: float = 60.0
     """N*s per s: how fast the accumulated push fades when the push stops."""
     lying_seconds: float = 2.0

@@ -231,9 +231,10 @@ class Defender(Task):
             return GoToPosition(x=own_goal_x + sign * 1500.0, y=side * 700.0, theta=0.0 if sign > 0 else math.pi)
         bx, by = ctx.ball.x, ctx.ball.y
         deep = (bx * sign) < -800.0  # well inside the own half
-        on_my_side = by * side > -300.0
+        # the two defenders split the field at its long axis, so they do not fight each other for the ball
+        on_my_side = by * side > 0.0
         dist = math.hypot(ctx.ball.rel_x, ctx.ball.rel_y)
-        if (deep and on_my_side and dist < 1800.0) or dist < 500.0:
+        if on_my_side and ((deep and dist < 1800.0) or dist < 500.0):
             return ApproachAndKick()
         # between ball and goal, 1.5 m in front of the goal, shifted to the own side
         x = own_goal_x + sign * 1500.0
