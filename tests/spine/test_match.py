@@ -109,7 +109,8 @@ def test_a_crashed_agent_does_not_stop_the_match(tmp_path):
               "--ready-seconds", "3", "--crash-agent", "red-3@600")
     assert s["game_over"]
     assert s["agents"]["red-3"]["crashed"] and not s["agents"]["blue-4"]["crashed"]
-    assert s["agents"]["red-3"]["frames"] == 601
+    # ticks 0..600 were processed; the command of the last one may die with the process
+    assert s["agents"]["red-3"]["frames"] in (600, 601)
     # its log up to the crash stays readable
     assert len(read_records(s["logs"]["red-3"], "/FrameInfo")) == 601
     # the referee removed it: the game controller penalized it for pickup
