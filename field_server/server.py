@@ -65,7 +65,7 @@ class ServerConfig:
 
 
 class ParticipantMissing(RuntimeError):
-    pass
+    """A process the match needs never joined, or left, or stopped answering."""
 
 
 class FieldServer:

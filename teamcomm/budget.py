@@ -16,6 +16,8 @@ actually went out.
 
 from __future__ import annotations
 
+import abc
+
 import math
 from collections import Counter
 from dataclasses import dataclass
@@ -44,13 +46,14 @@ class SendDecision:
     (hold_rate, hold_interval, hold_pacing, hold_exhausted, hold_quiet)"""
 
 
-class SendPolicy:
+class SendPolicy(abc.ABC):
     """Interface of a send policy."""
 
     mode = "none"
 
+    @abc.abstractmethod
     def decide(self, out: TeamMessageOut, tick: int, sim_time: float) -> SendDecision:
-        raise NotImplementedError
+        """Whether to send `out` now, and why."""
 
     def sent(self, out: TeamMessageOut, tick: int, sim_time: float) -> None:
         """The message decided on was published."""

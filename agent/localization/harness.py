@@ -19,6 +19,8 @@ per run (world noise and percept noise use separate child generators).
 
 from __future__ import annotations
 
+import abc
+
 import math
 import time
 from dataclasses import dataclass, field
@@ -127,7 +129,7 @@ class Sim:
         return self.kick_start is not None and self.time - self.kick_start < KICK_DURATION
 
 
-class Scenario:
+class Scenario(abc.ABC):
     """A scripted situation. Subclasses set the world up and give the command of each frame."""
 
     name = ""
@@ -138,11 +140,13 @@ class Scenario:
     player = 2
     """This robot's player number (blue team)."""
 
+    @abc.abstractmethod
     def setup(self, sim: Sim) -> None:
-        raise NotImplementedError
+        """Place the robot, the ball and the others."""
 
+    @abc.abstractmethod
     def command(self, sim: Sim, memory: Memory) -> Command:
-        raise NotImplementedError
+        """How the scripted robot moves this frame."""
 
 
 # ---------------------------------------------------------------------------- helpers ---

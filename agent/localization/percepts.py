@@ -323,12 +323,12 @@ def available_sources() -> dict[str, str]:
     try:
         import agent.perception.oracle  # noqa: F401
         out["oracle"] = "the agent's OraclePerception module (agent/perception/oracle.py)"
-    except Exception:
-        pass
+    except ImportError:
+        pass  # not part of this build
     try:
         import agent.vision  # noqa: F401
         import field_server.rendering  # noqa: F401
         out["vision"] = "render -> VisionPerception (agent/vision) in the loop"
-    except Exception:
-        pass
+    except ImportError:
+        pass  # not part of this build
     return out
