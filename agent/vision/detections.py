@@ -8,18 +8,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
-@dataclass
-class BallDetection:
-    image_x: float
-    image_y: float
-    radius_px: float
+class GroundPoint:
+    """A detection with a robot-relative ground position `rel_x`, `rel_y` (mm)."""
+
     rel_x: float
     rel_y: float
-    distance_sigma: float
-    bearing_sigma: float
-    confidence: float
-    rescan: bool = False
-    """Found by the high-resolution re-scan."""
 
     @property
     def distance(self) -> float:
@@ -31,7 +24,21 @@ class BallDetection:
 
 
 @dataclass
-class PostDetection:
+class BallDetection(GroundPoint):
+    image_x: float
+    image_y: float
+    radius_px: float
+    rel_x: float
+    rel_y: float
+    distance_sigma: float
+    bearing_sigma: float
+    confidence: float
+    rescan: bool = False
+    """Found by the high-resolution re-scan."""
+
+
+@dataclass
+class PostDetection(GroundPoint):
     colour: str
     side: str
     image_x: float
@@ -46,14 +53,6 @@ class PostDetection:
     base_visible: bool
     method: str
     """How the distance was found: base, top or width."""
-
-    @property
-    def distance(self) -> float:
-        return math.hypot(self.rel_x, self.rel_y)
-
-    @property
-    def bearing(self) -> float:
-        return math.atan2(self.rel_y, self.rel_x)
 
 
 @dataclass
@@ -80,20 +79,12 @@ class LineDetection:
 
 
 @dataclass
-class IntersectionDetection:
+class IntersectionDetection(GroundPoint):
     kind: str
     rel_x: float
     rel_y: float
     distance_sigma: float
     bearing_sigma: float
-
-    @property
-    def distance(self) -> float:
-        return math.hypot(self.rel_x, self.rel_y)
-
-    @property
-    def bearing(self) -> float:
-        return math.atan2(self.rel_y, self.rel_x)
 
 
 @dataclass
@@ -108,7 +99,7 @@ class CircleDetection:
 
 
 @dataclass
-class RobotDetection:
+class RobotDetection(GroundPoint):
     team: str
     image_x: float
     image_y: float
@@ -119,11 +110,3 @@ class RobotDetection:
     bbox: tuple[float, float, float, float]
     """(u0, v0, u1, v1) image box from the band to the feet."""
     feet_found: bool
-
-    @property
-    def distance(self) -> float:
-        return math.hypot(self.rel_x, self.rel_y)
-
-    @property
-    def bearing(self) -> float:
-        return math.atan2(self.rel_y, self.rel_x)
