@@ -81,6 +81,7 @@ class TeamInfo:
     goal_colour: str = text("blue", "colour of the goal this team defends")
     penalties: list[int] = records("penalty code per player 1..N (0 none)")
     secs_till_unpenalised: list[int] = records("seconds left per player penalty")
+    message_budget: int = integer(0, "messages", "team messages the team may still send this game (GameController)")
 
 
 @record
