@@ -46,6 +46,7 @@ with quiet_stdout():
     from pybullet_utils import bullet_client
 
 from spl.messages import GroundTruth, RobotState, SensorReadings
+from field_server.referee import RefereeObservation, RobotObservation
 from field_server.robot_model import urdf_path
 from spl.field import SPL_2011, FieldGeometry
 from spl.geometry import wrap_angle
@@ -144,6 +145,8 @@ class SimRobot:
     fall_pitch: float = 0.0
     """rad: +pi/2 fell forwards, -pi/2 backwards."""
     falls: int = 0
+    push_force: float = 0.0
+    """N: horizontal force the torso constraint applied on the last step (the walk's load)."""
 
     @property
     def key(self) -> str:
@@ -350,6 +353,7 @@ class FieldWorld:
         """Falls: a torso pushed hard for long enough goes down; a fallen robot gets up again."""
         st = self.settings
         if r.fallen:
+            r.push_force = 0.0
             r.fall_time += dt
             if r.fall_time >= st.lying_seconds + st.getup_seconds:
                 r.fallen = False
@@ -357,6 +361,7 @@ class FieldWorld:
             return
         fx, fy = self.p.getConstraintState(r.constraint)[:2]
         force = math.hypot(fx, fy)
+        r.push_force = force
         if force > st.fall_force:
             r.push_load += (force - st.fall_force) * dt
         else:
@@ -432,6 +437,43 @@ class FieldWorld:
             kick_active=r.kick_active,
             fallen=r.fallen,
         )
+
+    def ball_contacts(self) -> list[str]:
+        """Robots touching the ball now."""
+        bodies = {r.body: r.key for r in self.robots.values() if r.active}
+        return sorted({bodies[c[2]] for c in self.p.getContactPoints(bodyA=self.ball) if c[2] in bodies})
+
+    def robot_contacts(self) -> list[tuple[str, str]]:
+        """Pairs of robots touching each other now (any links)."""
+        bodies = {r.body: r.key for r in self.robots.values() if r.active}
+        pairs = set()
+        for r in self.robots.values():
+            if not r.active:
+                continue
+            for c in self.p.getContactPoints(bodyA=r.body):
+                other = bodies.get(c[2])
+                if other is not None and other != r.key:
+                    pairs.add(tuple(sorted((r.key, other))))
+        return sorted(pairs)
+
+    def referee_observation(self, state: str, defended_goal: dict[str, str]) -> RefereeObservation:
+        """What the penalty rules look at on this tick (see field_server.referee)."""
+        p = self.p
+        robots = []
+        for r in self.robots.values():
+            pos, orn = p.getBasePositionAndOrientation(r.body)
+            lin, ang = p.getBaseVelocity(r.body)
+            yaw = p.getEulerFromQuaternion(orn)[2]
+            c, s = math.cos(r.yaw), math.sin(r.yaw)
+            robots.append(RobotObservation(
+                team=r.team, player=r.player, x=pos[0] * 1000.0, y=pos[1] * 1000.0, theta=yaw, vx=lin[0] * 1000.0, vy=lin[1] * 1000.0,
+                walk_vx=c * r.vel[0] - s * r.vel[1], walk_vy=s * r.vel[0] + c * r.vel[1], omega=ang[2], push_force=r.push_force,
+                fallen=r.fallen, getting_up=r.fallen and r.fall_time >= self.settings.lying_seconds, kicking=r.kick_active,
+                penalized=r.penalized, active=r.active, falls=r.falls,
+            ))
+        bx, by, bvx, bvy = self.ball_state()
+        return RefereeObservation(sim_time=self.sim_time, state=state, ball_x=bx, ball_y=by, ball_vx=bvx, ball_vy=bvy, robots=robots,
+                                  contacts=self.robot_contacts(), ball_contacts=self.ball_contacts(), defended_goal=defended_goal)
 
     def truth(self) -> GroundTruth:
         bx, by, bvx, bvy = self.ball_state()

@@ -389,13 +389,14 @@ class SequenceUnwrapper:
         """`hint`: the running count expected near this packet (used for the first one)."""
         number &= 0xFF
         if self.last is None:
-            base = hint - (hint % 256)
-            full = base + number
-            if full - hint > 128:
-                full -= 256
-            elif hint - full > 128:
-                full += 256
-            self.last = max(0, full)
+            full = number
+            if hint > 0:
+                full = hint - (hint % 256) + number
+                if full - hint > 128:
+                    full -= 256
+                elif hint - full > 128:
+                    full += 256
+            self.last = full
         else:
             self.last = self.last + ((number - self.last) % 256)
         return self.last

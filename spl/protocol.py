@@ -51,7 +51,7 @@ class TruthFrame:
 class RefereeEvent:
     """Something the automatic referee saw on the field."""
 
-    kind: str = text("", "goal, ball_out, robot_inactive, robot_active")
+    kind: str = text("", "goal, ball_out, robot_inactive, robot_active, penalty, robot_removed, robot_returned")
     goal_colour: str = text("", "goal: colour of the goal the ball entered")
     out_side: str = text("", "ball_out: sideline or goal_line")
     x: float = quantity(0.0, "mm", "where it happened, field x")
@@ -61,6 +61,16 @@ class RefereeEvent:
     team: str = text("", "robot events: the robot's team")
     player: int = integer(0, "", "robot events: the robot's player number")
     sim_time: float = quantity(0.0, "s", "simulated time")
+    penalty: str = text("", "penalty: its name (spl.penalties.PENALTY_CODES)")
+    penalty_seconds: float = quantity(0.0, "s", "penalty: removal time")
+    other_team: str = text("", "penalty: the other robot involved (pushing)")
+    other_player: int = integer(0, "", "penalty: the other robot's player number")
+    other_x: float = quantity(0.0, "mm", "penalty: the other robot's field x")
+    other_y: float = quantity(0.0, "mm", "penalty: the other robot's field y")
+    duration: float = quantity(0.0, "s", "penalty: how long the offending condition held (contact time, time inside, ...)")
+    value: float = quantity(0.0, "", "penalty: the rule's measured figure (N of push, mm outside, mm to the ball, falls)")
+    evidence: str = text("", "penalty: what the referee saw, in words")
+    advisory: bool = flag(False, "penalty: seen but not called (an external GameController decides)")
 
 
 @record
@@ -70,6 +80,19 @@ class ClockFrame:
     tick: int = integer(0, "tick", "simulation tick")
     sim_time: float = quantity(0.0, "s", "simulated time")
     events: list[RefereeEvent] = records("observations since the previous clock frame")
+    team_messages: list[int] = records("team messages sent so far by blue and red (the message budget)")
+
+
+@record
+class RefereeCommand:
+    """`spl gc` -> game controller: a manual referee decision (answered with one line)."""
+
+    kind: str = text("", "penalize, unpenalize, goal, state, kickoff")
+    team: str = text("", "penalize, unpenalize, goal, kickoff: the team")
+    player: int = integer(0, "", "penalize, unpenalize: the player number")
+    penalty: str = text("", "penalize: the penalty name")
+    seconds: float = quantity(0.0, "s", "penalize: removal time (0: the rules' removal time)")
+    state: str = text("", "state: the state to go to")
 
 
 @record

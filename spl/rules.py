@@ -67,3 +67,28 @@ def initial_position(player: int, sign: int, field: FieldGeometry = SPL_2011) ->
     x = -sign * (field.half_length - 600.0 * player)
     y = -sign * field.half_width
     return (x, y, sign * math.pi / 2)
+
+
+THROW_IN_INSET = 400.0
+"""mm: a ball out over a sideline is placed this far inside it."""
+OUT_SETBACK = 1000.0
+"""mm: ... and this far towards the goal of the team that kicked it out."""
+
+
+def out_placement(out_side: str, x: float, y: float, kicker_goal: str, field: FieldGeometry = SPL_2011) -> tuple[float, float]:
+    """Where a ball that left the field goes back (2011-style throw-in).
+
+    `kicker_goal`: colour of the goal defended by the team that touched the ball last ("" unknown).
+    """
+    g = field
+    towards = -1.0 if kicker_goal == "blue" else (1.0 if kicker_goal == "yellow" else 0.0)
+    y_in = g.half_width - THROW_IN_INSET
+    if out_side == "sideline":
+        bx = x + towards * OUT_SETBACK
+        bx = max(-g.half_length + OUT_SETBACK, min(g.half_length - OUT_SETBACK, bx))
+        return bx, math.copysign(y_in, y)
+    # over a goal line: kicked out by the defenders -> near the corner; by attackers -> half way
+    goal_colour = "yellow" if x > 0 else "blue"
+    if kicker_goal == goal_colour:
+        return math.copysign(g.half_length - OUT_SETBACK, x), math.copysign(y_in, y)
+    return 0.0, math.copysign(y_in, y)

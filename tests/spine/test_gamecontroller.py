@@ -95,3 +95,86 @@ def test_a_robot_that_stops_is_penalized_for_pickup():
 def test_impossible_rules_are_refused(bad):
     with pytest.raises(ValueError):
         GameController(rules(**bad))
+
+
+from spl.protocol import RefereeCommand  # noqa: E402
+
+
+def playing(**kw):
+    gc = GameController(rules(**kw))
+    run(gc, 0, 4.5)
+    assert gc.state.state == "playing"
+    return gc
+
+
+def test_a_called_penalty_takes_the_robot_out_for_the_removal_time():
+    gc = playing(half_seconds=100.0)
+    changed, _ = gc.step(4.6, [RefereeEvent(kind="penalty", penalty="player_pushing", team="blue", player=3, penalty_seconds=30.0)])
+    assert changed and gc.team("blue").penalties == [0, 0, 2, 0] and gc.team("blue").secs_till_unpenalised[2] == 30
+    run(gc, 4.6, 20.0)
+    assert gc.team("blue").secs_till_unpenalised[2] == 15
+    # a second call on a robot already out changes nothing
+    gc.step(20.1, [RefereeEvent(kind="penalty", penalty="ball_holding", team="blue", player=3, penalty_seconds=30.0)])
+    assert gc.team("blue").penalties[2] == 2
+    run(gc, 20.1, 34.5)
+    assert gc.team("blue").penalties[2] == 2
+    seq = gc.sequence
+    run(gc, 34.5, 34.7)
+    assert gc.team("blue").penalties == [0, 0, 0, 0] and gc.team("blue").secs_till_unpenalised == [0, 0, 0, 0]
+    assert gc.sequence == seq + 1
+    assert [(p[1], p[2], p[3], p[4]) for p in gc.penalty_log] == [("blue", 3, "player_pushing", "referee")]
+
+
+def test_the_removal_time_stands_still_outside_play_and_half_time_releases():
+    gc = playing(half_seconds=10.0, half_time_seconds=1.0)
+    gc.step(4.6, [RefereeEvent(kind="penalty", penalty="illegal_defender", team="red", player=2, penalty_seconds=30.0)])
+    run(gc, 4.6, 14.5)  # the half ends after 10 s of play (at 14 s)
+    assert gc.state.state == "finished" and gc.team("red").secs_till_unpenalised[1] == 21
+    run(gc, 14.5, 14.9)
+    assert gc.state.state == "finished" and gc.team("red").secs_till_unpenalised[1] == 21
+    run(gc, 14.9, 15.5)
+    assert gc.half == 2 and gc.team("red").penalties == [0, 0, 0, 0]
+
+
+def command(gc, t, **kw):
+    gc.commands.append(RefereeCommand(**kw))
+    gc.answers.clear()
+    changed, placements = gc.step(t, [])
+    (cmd, why), = gc.answers
+    return why, placements
+
+
+def test_the_manual_referee_penalizes_and_releases():
+    gc = playing()
+    assert command(gc, 4.6, kind="penalize", team="blue", player=3, penalty="pushing")[0] == ""
+    assert gc.team("blue").penalties[2] == 2 and gc.team("blue").secs_till_unpenalised[2] == 30
+    assert "already penalized (player_pushing)" in command(gc, 4.7, kind="penalize", team="blue", player=3, penalty="holding")[0]
+    assert command(gc, 4.8, kind="unpenalize", team="blue", player=3)[0] == ""
+    assert gc.team("blue").penalties[2] == 0
+    assert "not penalized" in command(gc, 4.9, kind="unpenalize", team="blue", player=3)[0]
+    assert "unknown robot blue-7" in command(gc, 5.0, kind="penalize", team="blue", player=7, penalty="pushing")[0]
+    assert "unknown penalty 'kicking'" in command(gc, 5.1, kind="penalize", team="red", player=1, penalty="kicking")[0]
+
+
+def test_the_manual_referee_scores_and_moves_the_game_on():
+    gc = GameController(rules(ready_seconds=100.0))
+    assert "only while playing" in command(gc, 0.1, kind="goal", team="blue")[0]
+    assert "cannot go from initial to playing" in command(gc, 0.2, kind="state", state="playing")[0]
+    assert command(gc, 0.3, kind="kickoff", team="red")[0] == "" and gc.state.kicking_team == "red"
+    assert command(gc, 0.4, kind="state", state="ready")[0] == "" and gc.state.state == "ready"
+    why, placements = command(gc, 0.5, kind="state", state="set")
+    assert why == "" and gc.state.state == "set" and any(p.kind == "kickoff_positions" and p.team == "red" for p in placements)
+    assert command(gc, 0.6, kind="state", state="playing")[0] == "" and gc.state.state == "playing"
+    assert "change before play starts" in command(gc, 0.7, kind="kickoff", team="blue")[0]
+    why, placements = command(gc, 0.8, kind="goal", team="blue")
+    assert why == "" and gc.score() == {"blue": 1, "red": 0} and gc.state.state == "ready" and gc.state.kicking_team == "red"
+    assert [(g.team, g.player) for g in gc.goals] == [("blue", 0)]
+    assert command(gc, 0.9, kind="state", state="finished")[0] == "" and gc.state.state == "finished" and not gc.game_over
+    assert command(gc, 1.0, kind="state", state="initial")[0] == "" and gc.half == 2
+    assert "unknown state 'halftime'" in command(gc, 1.1, kind="state", state="halftime")[0]
+
+
+def test_the_message_budget_counts_down_with_the_messages_sent():
+    gc = GameController(rules())
+    gc.step(0.1, [], {"blue": 30, "red": 2})
+    assert (gc.team("blue").message_budget, gc.team("red").message_budget) == (1170, 1198)
