@@ -24,6 +24,9 @@ from spl.cliutil import ArgumentParser, fail
 from teamcomm.budget import make_policy
 from teamcomm.channel import TeamChannel
 from teamcomm.netem import add_radio_arguments, radio_config_from_args
+from agent.interfaces.simulator import StatusSender
+from spl.gc_packet import GAMECONTROLLER_DATA_PORT, GAMECONTROLLER_RETURN_PORT
+from spl.udp import check_port
 
 
 CALIBRATION_RESIDUAL = math.radians(0.05)
@@ -52,6 +55,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--log-name", default="", help="name of this agent's log file (default <team>-<player>)")
     p.add_argument("--param", action="append", default=[], metavar="MODULE.NAME=VALUE",
                    help="override a module parameter, e.g. OraclePerception.robot_rate=0 (repeatable)")
+    p.add_argument("--team-number", type=int, default=0, help="GameController team number (default 1 for blue, 2 for red)")
+    p.add_argument("--udp", action="store_true", help="also send the robot status packet (RGrt) on UDP to the GameController")
+    p.add_argument("--udp-port", type=int, default=GAMECONTROLLER_DATA_PORT, help="where the GameController's broadcasts arrive")
+    p.add_argument("--udp-return-port", type=int, default=GAMECONTROLLER_RETURN_PORT, help="where the GameController hears robots")
     add_radio_arguments(p)
     return p
 
@@ -78,6 +85,10 @@ def command(argv: list[str]) -> int:
         check_match_id(args.match_id)
         for e in args.connect + args.listen:
             check_endpoint(e)
+        check_port(args.udp_port, "--udp-port")
+        check_port(args.udp_return_port, "--udp-return-port")
+        if not 0 <= args.team_number <= 255:
+            raise ValueError(f"--team-number must be 1..255, got {args.team_number}")
     except ValueError as exc:
         return fail("spl agent", str(exc))
     name = f"{args.team}-{args.player}"
@@ -88,7 +99,7 @@ def command(argv: list[str]) -> int:
     crash_tick = int(args.crash_at_tick) if args.crash_at_tick else -1
     out_dir = os.path.join(args.out, args.match_id) if not os.path.basename(os.path.normpath(args.out)) == args.match_id else args.out
     os.makedirs(out_dir, exist_ok=True)
-    identity = RobotIdentity(team=args.team, player=args.player, team_number=1 if args.team == "blue" else 2)
+    identity = RobotIdentity(team=args.team, player=args.player, team_number=args.team_number or (1 if args.team == "blue" else 2))
     try:
         params = parse_params(args.param)
     except ValueError as exc:
@@ -113,6 +124,7 @@ def command(argv: list[str]) -> int:
     interface = None
     team = None
     team_summary = None
+    status_udp = None
     try:
         log_name = args.log_name or name
         recorder = Recorder(os.path.join(out_dir, f"{log_name}.mcap"), metadata={
@@ -148,8 +160,13 @@ def command(argv: list[str]) -> int:
             team = TeamChannel(session, args.match_id, args.team, args.player, radio=radio, policy=make_policy(args.team_policy),
                                teammates=teammates)
         link = SimulatorLink(session, Keys(args.match_id), identity, runtime.needs_truth or camera is not None, args.frame_timeout)
+        if args.udp:
+            try:
+                status_udp = StatusSender(args.udp_port, args.udp_return_port)
+            except OSError as exc:
+                return fail(f"spl agent {name}", f"cannot listen on UDP port {args.udp_port}: {exc.strerror or exc}", code=1)
         interface = SimulatorInterface(runtime, link, args.mode, args.frame_timeout, camera=camera, team=team, recorder=recorder,
-                                       image_log_period=args.log_images)
+                                       image_log_period=args.log_images, status_udp=status_udp)
         while interface.run_tick():
             if crash_tick >= 0 and interface.last_tick >= crash_tick:
                 recorder.close()  # the log so far stays readable; the process then dies abruptly
@@ -169,6 +186,8 @@ def command(argv: list[str]) -> int:
         if team is not None:
             team_summary = team.summary()
             team.close()
+        if status_udp is not None:
+            status_udp.close()
         if session is not None:
             try:
                 session.close()
@@ -177,7 +196,9 @@ def command(argv: list[str]) -> int:
         if runtime is not None:
             summary = {"agent": name, "frames": runtime.frames, "status": status,
                        "skipped_frames": interface.skipped_frames if interface else 0, "time": time.time(),
-                       "teamcomm": team_summary}
+                       "teamcomm": team_summary, "status_packets": interface.status_sent if interface else 0,
+                       "status_packets_udp": status_udp.sent if status_udp else 0,
+                       "game_state_packets": link.packets.summary() if link else None}
             with open(os.path.join(out_dir, f"{args.log_name or name}.summary.json"), "w") as fh:
                 json.dump(summary, fh)
     return 0 if status in ("finished", "interrupted") else 1

@@ -6,7 +6,11 @@ import argparse
 import os
 import sys
 
+from field_server.referee import RefereeParams
 from field_server.server import FieldServer, ParticipantMissing, ServerConfig
+from spl.gc_packet import GAMECONTROLLER_DATA_PORT, parse_team_numbers
+from spl.penalties import DEFAULT_REFEREE_CONFIG, load_referee_config
+from spl.udp import check_port
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, check_endpoint, check_match_id, open_session
@@ -26,6 +30,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--listen", action="append", default=[])
     p.add_argument("--start-timeout", type=float, default=60.0)
     p.add_argument("--command-timeout", type=float, default=30.0)
+    p.add_argument("--referee-config", default=DEFAULT_REFEREE_CONFIG, help="the penalty rules' thresholds (default config/referee.toml)")
+    p.add_argument("--external-gc", action="store_true", help="follow a GameController broadcasting on UDP instead of ours")
+    p.add_argument("--udp-port", type=int, default=GAMECONTROLLER_DATA_PORT, help="with --external-gc: where its packets arrive")
+    p.add_argument("--team-numbers", default="1,2", help="GameController team numbers of blue and red")
+    p.add_argument("--halves", type=int, choices=(1, 2), default=2, help="with --external-gc: the half after which the game is over")
     return p
 
 
@@ -39,13 +48,17 @@ def command(argv: list[str]) -> int:
         bad = [a for a in agents if a not in ALL_AGENTS]
         if bad or not agents:
             raise ValueError(f"unknown robot {bad[0]!r} in --agents (use blue-1..blue-4, red-1..red-4)" if bad else "--agents is empty")
+        referee = RefereeParams.from_config(load_referee_config(args.referee_config))
+        check_port(args.udp_port, "--udp-port")
+        team_numbers = parse_team_numbers(args.team_numbers)
     except ValueError as exc:
         return fail("spl field-server", str(exc))
     out_dir = os.path.join(args.out, args.match_id) if os.path.basename(os.path.normpath(args.out)) != args.match_id else args.out
     os.makedirs(out_dir, exist_ok=True)
     install_shutdown()
     config = ServerConfig(match_id=args.match_id, seed=args.seed, mode=args.mode, agents=agents,
-                          start_timeout=args.start_timeout, command_timeout=args.command_timeout, out_dir=out_dir)
+                          start_timeout=args.start_timeout, command_timeout=args.command_timeout, out_dir=out_dir,
+                          referee=referee, external_gc=args.external_gc, udp_port=args.udp_port, team_numbers=team_numbers, halves=args.halves)
     recorder = Recorder(os.path.join(out_dir, "field.mcap"), metadata={
         "match_id": args.match_id, "seed": args.seed, "mode": args.mode, "agents": ",".join(agents), "software_version": __version__})
     server = None
@@ -61,7 +74,7 @@ def command(argv: list[str]) -> int:
     except ParticipantMissing as exc:
         status, error = "participant_missing", str(exc)
         print(f"spl field-server: error: {exc}", file=sys.stderr)
-    except BusError as exc:
+    except (BusError, OSError) as exc:
         status, error = "bus_error", str(exc)
         print(f"spl field-server: error: {exc}", file=sys.stderr)
     finally:

@@ -137,6 +137,7 @@ class PenaltyParams:
     goalkeeper: int = 1
     call_only_in: tuple = ("playing",)
     repeat_guard_seconds: float = 5.0
+    observe_every_ticks: int = 5
 
 
 @_section
@@ -284,6 +285,8 @@ class PenaltyReferee:
         self._fall_times: dict[str, list[float]] = {}
         self._falls_seen: dict[str, int] = {}
         self._last_call: dict[str, float] = {}
+        self._push_seen: dict[tuple[str, str], tuple[float, float]] = {}
+        """(pusher, pushed) -> (walk speed into it, force) while pushing"""
 
     def _forget(self, key: str) -> None:
         for h in self._held.values():
@@ -364,14 +367,17 @@ class PenaltyReferee:
             before = held.since.get((a, b))
             before = t - before if before is not None else 0.0
             dur = held.update((a, b), pushing, t)
+            if pushing:
+                self._push_seen[(a, b)] = (a_speed, ra.push_force)
             fell_now = rb.fallen and not self._fallen_before.get(b, False)
             pushed_over = fell_now and max(before, dur) >= pp.pushed_over_seconds
             if dur >= pp.seconds or pushed_over:
                 how = "pushed it over" if pushed_over and dur < pp.seconds else "pushed"
+                speed, force = self._push_seen.get((a, b), (a_speed, ra.push_force))
                 calls.append(PenaltyCall(
-                    "player_pushing", ra.team, ra.player, t, ra.x, ra.y, round(max(before, dur), 3), round(ra.push_force, 1),
+                    "player_pushing", ra.team, ra.player, t, ra.x, ra.y, round(max(before, dur), 3), round(force, 1),
                     rb.team, rb.player, rb.x, rb.y,
-                    f"{a} walked into {b} at {a_speed:.0f} mm/s with {ra.push_force:.0f} N for {max(before, dur):.2f} s and {how}"))
+                    f"{a} walked into {b} at {speed:.0f} mm/s with {force:.0f} N for {max(before, dur):.2f} s and {how}"))
         return calls
 
     def _illegal_defender(self, obs: RefereeObservation, live: dict[str, RobotObservation]) -> list[PenaltyCall]:

@@ -10,16 +10,21 @@ from __future__ import annotations
 import hashlib
 import math
 import struct
+import sys
 import threading
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
 import zenoh
 
-from spl.rules import attack_sign, initial_position, ready_position
+from spl import gc_packet
+from spl.rules import attack_sign, defended_goal, initial_position, out_placement, ready_position, sideline_entry_position
 from spl.messages import GameState
-from field_server.referee import AutoReferee
+from spl.penalties import penalty_name
+from spl.udp import drain, receiver
+from field_server.referee import AutoReferee, PenaltyCall, PenaltyReferee, RefereeParams
 from field_server.world import TICK_SECONDS, FieldWorld, WalkNoise
 from logs.recorder import Recorder
 from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, Keys, Waker, agent_role, undeclare_all
@@ -62,6 +67,16 @@ class ServerConfig:
     max_sim_seconds: float = 7200.0
     """Safety limit of simulated time."""
     out_dir: str = "runs"
+    referee: RefereeParams = field(default_factory=RefereeParams)
+    """The penalty rules' thresholds (config/referee.toml)."""
+    external_gc: bool = False
+    """Follow a GameController broadcasting on UDP instead of our game controller process."""
+    udp_port: int = gc_packet.GAMECONTROLLER_DATA_PORT
+    """External GameController: the UDP port its packets arrive on."""
+    team_numbers: tuple[int, int] = (1, 2)
+    """GameController team numbers of blue and red."""
+    halves: int = 2
+    """External GameController: the game is over when this half finishes."""
 
 
 class ParticipantMissing(RuntimeError):
@@ -78,6 +93,19 @@ class FieldServer:
         self.rng = np.random.default_rng(ss)
         self.world = FieldWorld(self.rng)
         self.referee = AutoReferee(self.world.geometry)
+        self.penalty_referee = PenaltyReferee(config.referee, self.world.geometry)
+        self.penalty_codes: dict[str, int] = {}
+        """robot -> penalty code in the latest game state"""
+        self.penalty_counts: dict[str, Counter] = {a: Counter() for a in (f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4))}
+        self.penalty_calls: list[dict] = []
+        self.team_sent = {"blue": 0, "red": 0}
+        """team messages each team has sent (the GameController's message budget counts them)"""
+        self.external = None
+        if config.external_gc:
+            self.external = receiver(config.udp_port)
+            self.packet_filter = gc_packet.PacketFilter(config.team_numbers)
+            self.unwrapper = gc_packet.SequenceUnwrapper()
+            self.state_pub = session.declare_publisher(self.keys.game_state, express=True, congestion_control=zenoh.CongestionControl.BLOCK)
         self.cv = threading.Condition()
         self.bad_commands = 0
         self.alive: set[str] = set()
@@ -152,7 +180,7 @@ class FieldServer:
 
     # ---- start ----------------------------------------------------------------------------------------
     def expected_roles(self) -> list[str]:
-        roles = [GAMECONTROLLER_ROLE]
+        roles = [] if self.config.external_gc else [GAMECONTROLLER_ROLE]
         for a in self.config.agents:
             team, player = a.split("-")
             roles.append(agent_role(team, int(player)))
@@ -166,6 +194,12 @@ class FieldServer:
                 missing = [r for r in roles if r not in self.alive]
                 raise ParticipantMissing("never joined: " + ", ".join(missing))
         self.active = list(self.config.agents)
+        if self.external is not None:
+            deadline = time.monotonic() + self.config.start_timeout
+            while self.gc_sequence == 0 and not self._follow_external():
+                if time.monotonic() > deadline:
+                    raise ParticipantMissing(f"no GameController packet on UDP port {self.config.udp_port} within {self.config.start_timeout:.0f} s")
+                time.sleep(0.05)
 
     # ---- per tick ---------------------------------------------------------------------------------------
     def _apply_reply(self, reply: ControllerReply) -> None:
@@ -179,9 +213,107 @@ class FieldServer:
             self.world.freeze_ball((0.0, 0.0))  # outside play the ball waits on the kick-off spot
         if self.game.state != prev_state:
             self.recorder.write("/game_state", self.game, self.world.sim_time)
+        self._apply_penalties(self.game)
         for pc in reply.placements:
             self._place(pc)
             self.recorder.write("/placements", pc, self.world.sim_time)
+
+    def _robot_event(self, kind: str, key: str, penalty: str = "") -> None:
+        r = self.world.robots[key]
+        x, y, _ = self.world.robot_pose(key)
+        self.recorder.write("/referee", RefereeEvent(kind=kind, team=r.team, player=r.player, x=x, y=y, penalty=penalty,
+                                                    sim_time=self.world.sim_time), self.world.sim_time)
+
+    def _apply_penalties(self, gs: GameState) -> None:
+        """Carry off the robots the game state penalizes; a released robot walks back in from its sideline."""
+        w = self.world
+        for ti in gs.teams:
+            for i, code in enumerate(ti.penalties):
+                key = f"{ti.team}-{i + 1}"
+                if key not in w.robots:
+                    continue
+                prev = self.penalty_codes.get(key, 0)
+                self.penalty_codes[key] = code
+                if code != 0 and code != prev:
+                    self.penalty_counts[key][penalty_name(code)] += 1
+                r = w.robots[key]
+                if code != 0 and r.active and not r.penalized:
+                    self._robot_event("robot_removed", key, penalty_name(code))
+                    r.penalized = True
+                    w.remove_robot_from_field(key)
+                elif code == 0 and r.penalized:
+                    r.penalized = False
+                    if r.active:
+                        bx, by, _, _ = w.ball_state()
+                        entries = sideline_entry_position(r.player, attack_sign(gs, r.team), w.geometry)
+                        x, y, th = max(entries, key=lambda e: math.hypot(e[0] - bx, e[1] - by))
+                        w.place_robot(key, x, y, th)
+                        w.set_command(key, 0.0, 0.0, 0.0, None, False)
+                        self._robot_event("robot_returned", key)
+
+    def _call_penalties(self) -> None:
+        """The automatic referee's penalty calls on this tick."""
+        gs = self.game
+        goals = {team: defended_goal(gs, team) for team in ("blue", "red")}
+        obs = self.world.referee_observation(gs.state, goals)
+        for call in self.penalty_referee.observe(obs):
+            ev = self._penalty_event(call)
+            if self.external is None:
+                self.events_pending.append(ev)
+            self.recorder.write("/referee", ev, self.world.sim_time)
+            self.penalty_calls.append({"sim_time": round(call.sim_time, 3), "robot": f"{call.team}-{call.player}", "penalty": call.penalty,
+                                       "evidence": call.evidence})
+
+    def _penalty_event(self, c: PenaltyCall) -> RefereeEvent:
+        return RefereeEvent(kind="penalty", penalty=c.penalty, team=c.team, player=c.player, x=c.x, y=c.y, sim_time=c.sim_time,
+                            penalty_seconds=self.config.referee.penalty.removal_seconds, other_team=c.other_team,
+                            other_player=c.other_player, other_x=c.other_x, other_y=c.other_y, duration=c.duration, value=c.value,
+                            evidence=c.evidence, advisory=self.external is not None)
+
+    # ---- following an external GameController --------------------------------------------------------
+    def _follow_external(self) -> bool:
+        """Take the GameController packets that arrived; True when one was accepted."""
+        took = False
+        for data, sender in drain(self.external):
+            gs = self.packet_filter.decode(data)
+            if gs is None:
+                why = self.packet_filter.last_error
+                if sum(self.packet_filter.rejected.values()) <= 5:
+                    print(f"spl field-server: rejected a GameController packet from {sender[0]}:{sender[1]} ({why})", file=sys.stderr)
+                self.recorder.write("/referee", RefereeEvent(kind="packet_rejected", evidence=why, sim_time=self.world.sim_time), self.world.sim_time)
+                continue
+            full = self.unwrapper.unwrap(gs.sequence, hint=self.gc_sequence)
+            gs.sequence = full
+            self.state_pub.put(data)  # the agents decode the same bytes
+            self.gc_sequence = full
+            self._follow_state(gs)
+            took = True
+        return took
+
+    def _follow_state(self, gs: GameState) -> None:
+        """What the human referees do for an external GameController: place the ball and robots."""
+        prev = self.game
+        w = self.world
+        placements: list[PlacementCommand] = []
+        if gs.state == "set" and prev.state != "set":
+            placements += [PlacementCommand(kind="ball", x=0.0, y=0.0), PlacementCommand(kind="kickoff_positions", team=gs.kicking_team)]
+        elif gs.state == "ready" and prev.state == "playing":
+            placements.append(PlacementCommand(kind="ball", x=0.0, y=0.0))
+        if prev.teams and gs.first_half != prev.first_half:
+            placements += [PlacementCommand(kind="ball", x=0.0, y=0.0), PlacementCommand(kind="sideline_positions")]
+        self.game = gs
+        if gs.state != prev.state:
+            self.recorder.write("/game_state", gs, w.sim_time)
+        if gs.state == "playing":
+            w.freeze_ball(None)
+        elif w.ball_frozen_at is None:
+            w.freeze_ball((0.0, 0.0))
+        self._apply_penalties(gs)
+        for pc in placements:
+            self._place(pc)
+            self.recorder.write("/placements", pc, w.sim_time)
+        if gs.state == "finished" and (self.config.halves == 1 or not gs.first_half):
+            self.game_over = True
 
     def _place(self, pc: PlacementCommand) -> None:
         w = self.world
@@ -193,12 +325,12 @@ class FieldServer:
             self.referee.ball_placed()
         elif pc.kind == "robot":
             key = f"{pc.team}-{pc.player}"
-            if key in w.robots and w.robots[key].active:
+            if key in w.robots and w.robots[key].active and not w.robots[key].penalized:
                 w.place_robot(key, pc.x, pc.y, pc.theta)
         elif pc.kind == "kickoff_positions":
             # the referees' manual placement: robots far from a legal kick-off spot are put there
             for key, r in w.robots.items():
-                if not r.active:
+                if not r.active or r.penalized:
                     continue
                 sign = attack_sign(self.game, r.team)
                 rx, ry, rth = ready_position(r.player, r.team == pc.team, sign)
@@ -209,13 +341,18 @@ class FieldServer:
                     w.place_robot(key, rx, ry, rth)
         elif pc.kind == "sideline_positions":
             for key, r in w.robots.items():
-                if r.active:
+                if r.active and not r.penalized:
                     x, y, th = initial_position(r.player, attack_sign(self.game, r.team))
                     w.place_robot(key, x, y, th)
 
     def _exchange_with_controller(self) -> None:
+        if self.external is not None:
+            self._follow_external()
+            self.events_pending = []
+            return
         lockstep = self.config.mode == "lockstep"
-        clock = ClockFrame(tick=self.tick, sim_time=self.world.sim_time, events=self.events_pending)
+        clock = ClockFrame(tick=self.tick, sim_time=self.world.sim_time, events=self.events_pending,
+                           team_messages=[self.team_sent["blue"], self.team_sent["red"]])
         self.events_pending = []
         self.clock_pub.put(encode(clock))
         reply = None
@@ -307,6 +444,8 @@ class FieldServer:
             self.frames_answered[a] += 1
             c = cf.command
             self.world.set_command(a, c.walk_vx, c.walk_vy, c.walk_omega, c.joint_targets or None, c.kick_active, c.camera)
+            old = self.team_sequences[a]
+            self.team_sent[a.split("-")[0]] += cf.team_sequence - old if cf.team_sequence >= old else cf.team_sequence
             self.team_sequences[a] = cf.team_sequence
 
     def _drop_agent(self, a: str) -> None:
@@ -322,12 +461,9 @@ class FieldServer:
         self.recorder.write("/referee", ev, self.world.sim_time)
 
     def _ball_touches(self) -> None:
-        w = self.world
-        bodies = {r.body: r for r in w.robots.values()}
-        for c in w.p.getContactPoints(bodyA=w.ball):
-            r = bodies.get(c[2])
-            if r is not None:
-                self.referee.touched(r.team, r.player)
+        for key in self.world.ball_contacts():
+            team, player = _split(key)
+            self.referee.touched(team, player)
 
     def _publish_frames(self) -> None:
         t = self.world.sim_time
@@ -380,6 +516,8 @@ class FieldServer:
         t3 = time.perf_counter()
         self.world.step()
         self._ball_touches()
+        if self.tick % max(1, self.config.referee.penalty.observe_every_ticks) == 0:
+            self._call_penalties()
         t4 = time.perf_counter()
         tm["controller"] += t1 - t0
         tm["publish"] += t2 - t1
@@ -391,6 +529,11 @@ class FieldServer:
             for ev in self.referee.observe(bx, by, self.world.sim_time):
                 self.events_pending.append(ev)
                 self.recorder.write("/referee", ev, self.world.sim_time)
+                if ev.kind == "ball_out" and self.external is not None:
+                    # no game controller of ours places it: the referee puts it back by the same rule
+                    goal = defended_goal(self.game, ev.last_touch_team) if ev.last_touch_team else ""
+                    x, y = out_placement(ev.out_side, ev.x, ev.y, goal, self.world.geometry)
+                    self._place(PlacementCommand(kind="ball", x=x, y=y))
                 if ev.kind == "goal":
                     scorer = "red" if next((t.team for t in self.game.teams if t.goal_colour == ev.goal_colour), "blue") == "blue" else "blue"
                     self.goals.append({"team": scorer, "player": ev.last_touch_player if ev.last_touch_team == scorer else 0,
@@ -423,6 +566,9 @@ class FieldServer:
             "goals": self.goals, "ball_trajectory_sha256": self.ball_hash.hexdigest(),
             "frames_sent": self.frames_sent, "frames_answered": self.frames_answered,
             "falls": {k: r.falls for k, r in self.world.robots.items()}, "lost_agents": self.lost, "readmitted_agents": self.readmitted, "game_over": self.game_over,
+            "penalties": {k: dict(sorted(v.items())) for k, v in self.penalty_counts.items()}, "penalty_calls": self.penalty_calls,
+            "score": {t.team: t.score for t in self.game.teams}, "team_messages": dict(self.team_sent),
+            "external_gc_packets": self.packet_filter.summary() if self.external is not None else None,
             "tick_ms": {k: round(v / max(1, self.tick) * 1000.0, 4) for k, v in self.timing.items()},
         }
 
@@ -435,4 +581,6 @@ class FieldServer:
     def close(self) -> None:
         self.waker.close()
         undeclare_all(*self._subs, self.command_sub, self.reply_sub, self.token)
+        if self.external is not None:
+            self.external.close()
         self.world.close()

@@ -2,7 +2,15 @@
 
 It follows simulated time: each clock frame from the field server advances the state machine,
 which publishes the game state on change and every 0.5 s of simulated time (2 Hz), and answers
-with the placements to carry out. Everything it publishes is logged to `gamecontroller.mcap`.
+with the placements to carry out. With `--wall-clock` it runs alone on the wall clock instead
+(a GameController for a match that follows it with `spl match --external-gc`).
+
+What it publishes on `gc/state` is the official GameController packet (RGme version 18, 118
+bytes, `spl.gc_packet`); with `--udp` the same packets are broadcast on UDP (port 3838 to
+`--udp-address`, in the 2011 version 7 layout with `--gc-version 7`), and robot status packets
+(RGrt) are received on the return port as well as over Zenoh. Manual referee commands (`spl gc`)
+arrive as Zenoh queries and are answered with one line. Everything it publishes is logged to
+`gamecontroller.mcap`.
 """
 
 from __future__ import annotations
@@ -11,16 +19,21 @@ import argparse
 import os
 import queue
 import sys
+import time
+from collections import Counter
 
 import zenoh
 
 from gamecontroller.state_machine import GameController, MatchRules
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
+from spl import gc_packet
 from spl.bus import GAMECONTROLLER_ROLE, BusError, undeclare_all, Endpoints, Keys, check_endpoint, check_match_id, open_session
 from spl.cliutil import ArgumentParser, fail, positive_float, write_json_atomic
-from spl.protocol import ClockFrame, ControllerReply, RefereeEvent
+from spl.penalties import load_referee_config
+from spl.protocol import ClockFrame, ControllerReply, RefereeCommand, RefereeEvent
 from spl.records import RecordError, decode, encode
+from spl.udp import DEFAULT_BROADCAST, check_port, check_udp_address, drain, receiver, sender
 
 
 def parser() -> argparse.ArgumentParser:
@@ -35,18 +48,49 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--connect", action="append", default=[])
     p.add_argument("--listen", action="append", default=[])
     p.add_argument("--idle-timeout", type=float, default=120.0, help="s without a clock frame before giving up")
+    p.add_argument("--wall-clock", action="store_true", help="run alone on the wall clock (no field server's clock frames)")
+    p.add_argument("--referee-config", default=None, help="the referee's parameter file (default config/referee.toml)")
+    p.add_argument("--team-numbers", default="1,2", help="GameController team numbers of blue and red")
+    p.add_argument("--udp", action="store_true", help="also broadcast the packets on UDP and receive robot status packets")
+    p.add_argument("--udp-address", default=DEFAULT_BROADCAST, help="where the UDP packets go (default the loopback broadcast)")
+    p.add_argument("--udp-port", type=int, default=gc_packet.GAMECONTROLLER_DATA_PORT)
+    p.add_argument("--udp-return-port", type=int, default=gc_packet.GAMECONTROLLER_RETURN_PORT)
+    p.add_argument("--gc-version", type=int, choices=(gc_packet.VERSION, gc_packet.VERSION_2011), default=gc_packet.VERSION,
+                   help="layout of the UDP packets: 18 (current) or 7 (2011)")
     return p
 
 
+class UdpLink:
+    """The UDP side: game-state broadcasts out, robot status packets in."""
+
+    def __init__(self, address: str, port: int, return_port: int, version: int, team_numbers: tuple[int, int]) -> None:
+        self.address, self.port, self.version = address, port, version
+        self.out = sender()
+        try:
+            self.inbox = receiver(return_port)
+        except OSError as exc:
+            self.out.close()
+            raise BusError(f"cannot receive robot status packets on UDP port {return_port}: {exc.strerror or exc}") from None
+        self.sent = 0
+        self.status = gc_packet.PacketFilter(team_numbers)
+
+    def close(self) -> None:
+        self.out.close()
+        self.inbox.close()
+
+
 class ControllerNode:
-    def __init__(self, session: zenoh.Session, keys: Keys, gc: GameController, recorder: Recorder) -> None:
+    def __init__(self, session: zenoh.Session, keys: Keys, gc: GameController, recorder: Recorder, udp: UdpLink | None = None) -> None:
         self.session = session
         self.keys = keys
         self.gc = gc
         self.recorder = recorder
+        self.udp = udp
         self.inbox: queue.Queue[bytes | None] = queue.Queue()
         self.state_pub = session.declare_publisher(keys.game_state, express=True, congestion_control=zenoh.CongestionControl.BLOCK)
         self.reply_pub = session.declare_publisher(keys.gc_reply, express=True, congestion_control=zenoh.CongestionControl.BLOCK)
+        self.status_sub = session.declare_subscriber(keys.gc_returns, zenoh.handlers.FifoChannel(10000))
+        self.queries = session.declare_queryable(keys.gc_command, zenoh.handlers.FifoChannel(100))
         self._subs = [
             session.declare_subscriber(keys.gc_clock, lambda s: self.inbox.put(s.payload.to_bytes())),
             session.declare_subscriber(keys.stop, lambda s: self.inbox.put(None)),
@@ -54,11 +98,88 @@ class ControllerNode:
         self.token = session.liveliness().declare_token(keys.alive(GAMECONTROLLER_ROLE))
         self.last_publish = -1e9
         self.bad_frames = 0
+        self.packets = 0
+        """packets published so far (the last one's number, unwrapped)"""
+        self.status_filter = gc_packet.PacketFilter(gc.team_numbers)
+        self.status_seen: Counter[str] = Counter()
+        self.waiting: list[tuple[zenoh.Query, RefereeCommand]] = []
+        self.manual: list[dict] = []
 
+    # ---- out ----------------------------------------------------------------------------------------
     def publish_state(self, t: float) -> None:
-        self.state_pub.put(encode(self.gc.state))
+        self.packets += 1
+        self.gc.state.sequence = self.packets
+        data = gc_packet.encode_game_state(self.gc.state, self.packets, players_per_team=self.gc.rules.players_per_team)
+        self.state_pub.put(data)
         self.recorder.write("/game_state", self.gc.state, t)
+        if self.udp is not None:
+            wire = data if self.udp.version == gc_packet.VERSION else gc_packet.encode_game_state(self.gc.state, self.packets, self.udp.version)
+            try:
+                self.udp.out.sendto(wire, (self.udp.address, self.udp.port))
+                self.udp.sent += 1
+            except OSError as exc:
+                print(f"spl gamecontroller: UDP send to {self.udp.address}:{self.udp.port} failed: {exc.strerror or exc}", file=sys.stderr)
         self.last_publish = t
+
+    # ---- in -------------------------------------------------------------------------------------------
+    def take_queries(self) -> None:
+        """Manual referee commands: decoded now, carried out at the next step, answered after it."""
+        while True:
+            q = self.queries.try_recv()
+            if q is None:
+                return
+            try:
+                cmd = decode(RefereeCommand, q.payload.to_bytes() if q.payload is not None else b"")
+            except RecordError as exc:
+                self._answer(q, f"refused: malformed command ({exc})")
+                continue
+            self.gc.commands.append(cmd)
+            self.waiting.append((q, cmd))
+
+    def _answer(self, q: zenoh.Query, text: str) -> None:
+        try:
+            q.reply(q.key_expr, text.encode())
+        finally:
+            q.drop()
+
+    def answer_commands(self, t: float) -> None:
+        answers = {id(cmd): why for cmd, why in self.gc.answers}
+        self.gc.answers.clear()
+        for q, cmd in self.waiting:
+            why = answers.get(id(cmd), "not carried out")
+            what = " ".join(str(x) for x in (cmd.kind, cmd.team, cmd.player or "", cmd.penalty, cmd.state) if x)
+            self.manual.append({"sim_time": round(t, 3), "command": what, "refused": why})
+            self._answer(q, f"refused: {why}" if why else f"ok: {what} at t={t:.1f}s")
+        self.waiting = []
+
+    def take_status(self) -> None:
+        """Robot status packets over Zenoh and UDP (counted; rejected ones by reason)."""
+        while True:
+            s = self.status_sub.try_recv()
+            if s is None:
+                break
+            st = self.status_filter.decode_status(s.payload.to_bytes())
+            if st is not None:
+                self.status_seen[f"{st.team_number}-{st.player}"] += 1
+        if self.udp is not None:
+            for data, _ in drain(self.udp.inbox):
+                st = self.udp.status.decode_status(data)
+                if st is None:
+                    print(f"spl gamecontroller: rejected a UDP status packet ({self.udp.status.last_error})", file=sys.stderr)
+                else:
+                    self.status_seen[f"udp:{st.team_number}-{st.player}"] += 1
+
+    # ---- the loop ----------------------------------------------------------------------------------------
+    def advance(self, t: float, events: list[RefereeEvent], team_messages: dict[str, int] | None = None):
+        for ev in events:
+            self.recorder.write("/referee", ev, t)
+        changed, placements = self.gc.step(t, events, team_messages)
+        self.answer_commands(t)
+        if changed or t - self.last_publish >= self.gc.rules.publish_period - 1e-9:
+            self.publish_state(t)
+        for pc in placements:
+            self.recorder.write("/placements", pc, t)
+        return placements
 
     def handle(self, data: bytes) -> None:
         try:
@@ -67,32 +188,51 @@ class ControllerNode:
             self.bad_frames += 1
             print(f"spl gamecontroller: ignored a malformed clock frame ({exc})", file=sys.stderr)
             return
-        for ev in clock.events:
-            self.recorder.write("/referee", ev, clock.sim_time)
-        changed, placements = self.gc.step(clock.sim_time, clock.events)
-        if changed or clock.sim_time - self.last_publish >= self.gc.rules.publish_period - 1e-9:
-            self.publish_state(clock.sim_time)
-        for pc in placements:
-            self.recorder.write("/placements", pc, clock.sim_time)
+        counts = dict(zip(("blue", "red"), clock.team_messages)) if len(clock.team_messages) == 2 else None
+        placements = self.advance(clock.sim_time, clock.events, counts)
         reply = ControllerReply(
-            tick=clock.tick, sequence=self.gc.sequence, state=self.gc.state, placements=placements,
+            tick=clock.tick, sequence=self.packets, state=self.gc.state, placements=placements,
             freeze_ball=self.gc.state.state != "playing", game_over=self.gc.game_over,
         )
         self.reply_pub.put(encode(reply))
 
     def run(self, idle_timeout: float) -> None:
         self.publish_state(0.0)
+        self.last_publish = -1e9  # the first clock frame publishes again, for everyone who joined since
+        idle_since = time.monotonic()
         while True:
+            self.take_queries()
+            self.take_status()
             try:
-                item = self.inbox.get(timeout=idle_timeout)
+                item = self.inbox.get(timeout=0.05)
             except queue.Empty:
-                raise TimeoutError(f"no clock frame from the field server for {idle_timeout:.0f} s") from None
+                if time.monotonic() - idle_since > idle_timeout:
+                    raise TimeoutError(f"no clock frame from the field server for {idle_timeout:.0f} s") from None
+                continue
             if item is None:
                 return
+            idle_since = time.monotonic()
             self.handle(item)
 
+    def run_wall_clock(self, step: float = 0.05) -> None:
+        """Alone: the wall clock drives the state machine until the game is over (or a stop)."""
+        start = time.monotonic()
+        self.publish_state(0.0)
+        while not self.gc.game_over:
+            self.take_queries()
+            self.take_status()
+            try:
+                if self.inbox.get(timeout=step) is None:
+                    return
+            except queue.Empty:
+                pass
+            self.advance(time.monotonic() - start, [])
+        self.publish_state(time.monotonic() - start)
+
     def close(self) -> None:
-        undeclare_all(*self._subs, self.token)
+        for q, _ in self.waiting:
+            self._answer(q, "refused: the game controller stopped")
+        undeclare_all(*self._subs, self.status_sub, self.queries, self.token)
 
 
 def command(argv: list[str]) -> int:
@@ -101,9 +241,16 @@ def command(argv: list[str]) -> int:
         check_match_id(args.match_id)
         for e in args.connect + args.listen:
             check_endpoint(e)
+        team_numbers = gc_packet.parse_team_numbers(args.team_numbers)
+        referee = load_referee_config(args.referee_config)
+        removal = float(referee.get("penalty", {}).get("removal_seconds", 30.0))
         rules = MatchRules(half_seconds=args.half_seconds, halves=args.halves, ready_seconds=args.ready_seconds,
-                           set_seconds=args.set_seconds, first_kickoff=args.first_kickoff)
-        gc = GameController(rules)
+                           set_seconds=args.set_seconds, first_kickoff=args.first_kickoff, removal_seconds=removal)
+        gc = GameController(rules, team_numbers=team_numbers)
+        if args.udp:
+            check_udp_address(args.udp_address)
+            check_port(args.udp_port, "--udp-port")
+            check_port(args.udp_return_port, "--udp-return-port")
     except ValueError as exc:
         return fail("spl gamecontroller", str(exc))
     out_dir = os.path.join(args.out, args.match_id) if os.path.basename(os.path.normpath(args.out)) != args.match_id else args.out
@@ -113,11 +260,19 @@ def command(argv: list[str]) -> int:
         "match_id": args.match_id, "half_seconds": args.half_seconds, "halves": args.halves, "software_version": __version__})
     node = None
     session = None
+    udp = None
     status = "finished"
     try:
+        if args.udp:
+            udp = UdpLink(args.udp_address, args.udp_port, args.udp_return_port, args.gc_version, team_numbers)
         session = open_session(Endpoints(listen=args.listen, connect=args.connect))
-        node = ControllerNode(session, Keys(args.match_id), gc, recorder)
-        node.run(args.idle_timeout)
+        if args.listen:
+            write_json_atomic(os.path.join(out_dir, "bus.json"), {"endpoint": args.listen[0], "match_id": args.match_id})
+        node = ControllerNode(session, Keys(args.match_id), gc, recorder, udp)
+        if args.wall_clock:
+            node.run_wall_clock()
+        else:
+            node.run(args.idle_timeout)
     except (KeyboardInterrupt, Shutdown):
         status = "interrupted"
     except TimeoutError as exc:
@@ -135,10 +290,25 @@ def command(argv: list[str]) -> int:
                 session.close()
             except Exception:
                 pass
+        if udp is not None:
+            udp.close()
+        penalties: dict[str, dict[str, int]] = {}
+        for _, team, player, name, _ in gc.penalty_log:
+            slot = penalties.setdefault(f"{team}-{player}", {})
+            slot[name] = slot.get(name, 0) + 1
         write_json_atomic(os.path.join(out_dir, "gamecontroller.summary.json"), {
             "status": status, "score": gc.score(), "game_over": gc.game_over, "half": gc.half,
             "goals": [{"team": g.team, "player": g.player, "sim_time": round(g.sim_time, 3), "half": g.half} for g in gc.goals],
             "states": [[round(t, 3), s] for t, s in gc.events],
+            "penalties": [{"sim_time": round(t, 3), "robot": f"{team}-{player}", "penalty": name, "by": by}
+                          for t, team, player, name, by in gc.penalty_log],
+            "penalty_counts": penalties,
+            "manual_commands": node.manual if node is not None else [],
+            "packets_published": node.packets if node is not None else 0,
+            "udp_packets_sent": udp.sent if udp is not None else 0,
+            "status_packets": dict(node.status_seen) if node is not None else {},
+            "status_rejected": {**(node.status_filter.summary()["rejected"] if node is not None else {}),
+                                **({f"udp:{k}": v for k, v in udp.status.rejected.items()} if udp is not None else {})},
         })
     return 0 if status in ("finished", "interrupted") else 1
 

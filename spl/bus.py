@@ -68,6 +68,19 @@ class Keys:
     def gc_reply(self) -> str:
         return f"{self.prefix}/gc/reply"
 
+    @property
+    def gc_command(self) -> str:
+        """Queryable of the game controller: manual referee commands (`spl gc`)."""
+        return f"{self.prefix}/gc/command"
+
+    def gc_return(self, team: str, player: int) -> str:
+        """A robot's status packet (RGrt) to the game controller."""
+        return f"{self.prefix}/gc/return/{team}/{player}"
+
+    @property
+    def gc_returns(self) -> str:
+        return f"{self.prefix}/gc/return/*/*"
+
     # team communication
     def team_message(self, team: str, player: int) -> str:
         return f"{self.prefix}/team/{team}/{player}"

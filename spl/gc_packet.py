@@ -345,6 +345,17 @@ def decode_game_state(data: bytes, expect_teams: tuple[int, ...] | None = None) 
     return to_game_state(unpack(data, expect_teams))
 
 
+def parse_team_numbers(text: str) -> tuple[int, int]:
+    """"BLUE,RED" -> two different team numbers 1..255; ValueError with one line otherwise."""
+    try:
+        a, b = (int(x) for x in text.split(","))
+    except ValueError:
+        raise ValueError(f"--team-numbers must be two numbers BLUE,RED, got {text!r}") from None
+    if not (0 < a < 256 and 0 < b < 256) or a == b:
+        raise ValueError(f"--team-numbers must be two different numbers 1..255, got {text!r}")
+    return a, b
+
+
 class PacketFilter:
     """Decodes game-state packets, counting the accepted ones and the rejected ones by reason."""
 

@@ -14,6 +14,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "match": ("tools.launcher", "Run a whole match: field server, game controller and eight agents"),
     "field-server": ("field_server.process", "Run the PyBullet field server on its own"),
     "gamecontroller": ("gamecontroller.process", "Run the game controller on its own"),
+    "gc": ("gamecontroller.manual", "Manual referee: penalize, unpenalize, goal, state, kickoff in a running match"),
     "agent": ("agent.process", "Run one robot's agent process"),
     "replay": ("agent.interfaces.replay", "Run a recorded agent log back through the agent's logic"),
     "log-info": ("logs.info", "Summarize an MCAP log: channels, counts, time range"),

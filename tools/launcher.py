@@ -19,10 +19,14 @@ import sys
 import threading
 import time
 
+from spl import gc_packet
 from spl.messages import GameState
+from spl.penalties import DEFAULT_REFEREE_CONFIG, load_referee_config
+from field_server.referee import RefereeParams
+from spl.udp import DEFAULT_BROADCAST, check_port, check_udp_address
 from logs.recorder import Shutdown, install_shutdown
 from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, Endpoints, Keys, agent_role, check_match_id, free_port, open_session, port_in_use
-from spl.cliutil import ArgumentParser, fail, non_negative_int, positive_float
+from spl.cliutil import ArgumentParser, fail, non_negative_int, positive_float, write_json_atomic
 from spl.protocol import MatchStatus
 from spl.records import RecordError, decode
 from teamcomm.netem import add_radio_arguments, radio_config_from_args
@@ -77,6 +81,17 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print only one JSON summary object on stdout")
     p.add_argument("--restart-crashed", action="store_true",
                    help="restart an agent whose process dies during the match; it re-enters from the sideline")
+    p.add_argument("--referee-config", default=DEFAULT_REFEREE_CONFIG, help="the automatic referee's rules (default config/referee.toml)")
+    p.add_argument("--udp", action="store_true",
+                   help="the game controller also broadcasts its packets on UDP and the robots answer with status packets there")
+    p.add_argument("--udp-address", default=DEFAULT_BROADCAST, help="where the game controller's UDP packets go (default the loopback broadcast)")
+    p.add_argument("--udp-port", type=int, default=gc_packet.GAMECONTROLLER_DATA_PORT, help="GameController data port (3838)")
+    p.add_argument("--udp-return-port", type=int, default=gc_packet.GAMECONTROLLER_RETURN_PORT, help="GameController return port (3939)")
+    p.add_argument("--gc-version", type=int, choices=(gc_packet.VERSION, gc_packet.VERSION_2011), default=gc_packet.VERSION,
+                   help="layout of the UDP packets: 18 (current) or 7 (2011)")
+    p.add_argument("--external-gc", action="store_true",
+                   help="follow a GameController broadcasting on the UDP port instead of starting ours")
+    p.add_argument("--team-numbers", default="1,2", help="GameController team numbers of blue and red")
     p.add_argument("--crash-agent", action="append", default=[], metavar="NAME@TICK",
                    help="fault injection: make an agent exit abruptly at a tick, e.g. red-3@1500 (or @start: before joining)")
     return p
@@ -174,8 +189,13 @@ class Launcher:
             raise BusError(f"port {port} is in use")
         endpoint = f"tcp/127.0.0.1:{port}"
         common = ["--match-id", self.match_id, "--out", self.run_dir]
-        self._spawn("field-server", ["field-server", *common, "--seed", str(a.seed), "--mode", a.mode, "--listen", endpoint,
-                                     "--agents", ",".join(self.agents), "--start-timeout", str(a.start_timeout)])
+        write_json_atomic(os.path.join(self.run_dir, "bus.json"), {"endpoint": endpoint, "match_id": self.match_id})
+        fs_argv = ["field-server", *common, "--seed", str(a.seed), "--mode", a.mode, "--listen", endpoint,
+                   "--agents", ",".join(self.agents), "--start-timeout", str(a.start_timeout), "--referee-config", a.referee_config,
+                   "--team-numbers", a.team_numbers]
+        if a.external_gc:
+            fs_argv += ["--external-gc", "--udp-port", str(a.udp_port), "--halves", str(a.halves)]
+        self._spawn("field-server", fs_argv)
         deadline = time.monotonic() + 30.0
         while True:
             code = self.procs["field-server"].poll()
@@ -193,8 +213,15 @@ class Launcher:
         subs = [session.liveliness().declare_subscriber(keys.alive_all, self._on_alive, history=True),
                 session.declare_subscriber(keys.status, self._on_status),
                 session.declare_subscriber(keys.game_state, self._on_game_state)]
-        self._spawn("gamecontroller", ["gamecontroller", *common, "--connect", endpoint, "--half-seconds", str(a.half_seconds),
-                                       "--halves", str(a.halves), "--ready-seconds", str(a.ready_seconds)])
+        if not a.external_gc:
+            gc_argv = ["gamecontroller", *common, "--connect", endpoint, "--half-seconds", str(a.half_seconds),
+                       "--halves", str(a.halves), "--ready-seconds", str(a.ready_seconds), "--referee-config", a.referee_config,
+                       "--team-numbers", a.team_numbers]
+            if a.udp:
+                gc_argv += ["--udp", "--udp-address", a.udp_address, "--udp-port", str(a.udp_port), "--udp-return-port", str(a.udp_return_port),
+                            "--gc-version", str(a.gc_version)]
+            self._spawn("gamecontroller", gc_argv)
+        numbers = dict(zip(("blue", "red"), a.team_numbers.split(",")))
         crash = {}
         for spec in a.crash_agent:
             name, _, tick = spec.partition("@")
@@ -205,7 +232,10 @@ class Launcher:
             mates = ",".join(n.split("-")[1] for n in self.agents if n.startswith(team + "-"))
             argv = ["agent", *common, "--team", team, "--player", player, "--seed", str(a.seed), "--mode", a.mode,
                     "--perception", a.perception, "--world-model", a.world_model, "--motion", a.motion, "--connect", endpoint,
-                    "--teammates", mates, "--team-policy", a.team_policy, "--log-images", str(a.log_images), *radio]
+                    "--teammates", mates, "--team-policy", a.team_policy, "--log-images", str(a.log_images), *radio,
+                    "--team-number", numbers[team]]
+            if a.udp or a.external_gc:
+                argv += ["--udp", "--udp-port", str(a.udp_port), "--udp-return-port", str(a.udp_return_port)]
             if name in crash:
                 argv += ["--crash-at-tick", crash[name]]
             for spec in a.agent_param:
@@ -215,7 +245,7 @@ class Launcher:
             # the field server is the critical path of every tick: agents yield the CPU to it
             self.agent_argv[name] = argv
             self._spawn(name, argv, nice=AGENT_NICENESS)
-        roles = {FIELD_SERVER_ROLE: "field-server", GAMECONTROLLER_ROLE: "gamecontroller"}
+        roles = {FIELD_SERVER_ROLE: "field-server"} if a.external_gc else {FIELD_SERVER_ROLE: "field-server", GAMECONTROLLER_ROLE: "gamecontroller"}
         for name in self.agents:
             team, player = name.split("-")
             roles[agent_role(team, int(player))] = name
@@ -264,8 +294,8 @@ class Launcher:
 
     def _on_game_state(self, sample) -> None:
         try:
-            gs = decode(GameState, sample.payload.to_bytes())
-        except RecordError:
+            gs = gc_packet.decode_game_state(sample.payload.to_bytes())
+        except gc_packet.PacketError:
             return
         with self.lock:
             self.game_state = gs
@@ -317,6 +347,7 @@ class Launcher:
             frames = int(field.get("frames_answered", {}).get(name, s.get("frames", 0)))
             tc = s.get("teamcomm") or {}
             agents[name] = {"frames": frames, "restarts": self.restarts[name], "exit_code": code, "falls": int(field.get("falls", {}).get(name, 0)),
+                            "penalties": {k: int(v) for k, v in field.get("penalties", {}).get(name, {}).items()},
                             "crashed": name in field.get("lost_agents", []) or code not in (0, None),
                             "teamcomm": {k: int(tc.get(k, 0)) for k in ("sent", "delivered", "dropped", "rejected")}}
         logs = {name: os.path.join(self.run_dir, f"{name}.mcap") for name in self.agents}
@@ -324,9 +355,10 @@ class Launcher:
             for i, path in enumerate(extra, start=1):
                 logs[f"{name}-restart{i}"] = path
         logs["field"] = os.path.join(self.run_dir, "field.mcap")
-        logs["gamecontroller"] = os.path.join(self.run_dir, "gamecontroller.mcap")
+        if not self.args.external_gc:
+            logs["gamecontroller"] = os.path.join(self.run_dir, "gamecontroller.mcap")
         sim = float(field.get("sim_seconds", 0.0))
-        score = gc.get("score", {"blue": 0, "red": 0})
+        score = gc.get("score") or field.get("score") or {"blue": 0, "red": 0}
         return {
             "match_id": self.match_id, "seed": self.args.seed, "mode": self.args.mode, "perception": self.args.perception,
             "world_model": self.args.world_model, "motion": self.args.motion, "team_policy": self.args.team_policy,
@@ -334,7 +366,12 @@ class Launcher:
             "goals": field.get("goals", []), "sim_seconds": sim, "wall_seconds": round(wall, 3),
             "real_time_factor": round(sim / wall, 3) if wall > 0 else 0.0, "logs": logs,
             "ball_trajectory_sha256": field.get("ball_trajectory_sha256", ""), "agents": agents,
-            "game_over": bool(gc.get("game_over", False)),
+            "game_over": bool(gc.get("game_over", field.get("game_over", False))),
+            "penalty_calls": field.get("penalty_calls", []),
+            "external_gc": bool(self.args.external_gc),
+            "external_gc_packets": field.get("external_gc_packets"),
+            "udp_packets_sent": int(gc.get("udp_packets_sent", 0)),
+            "status_packets": gc.get("status_packets", {}),
         }
 
 
@@ -345,6 +382,9 @@ def print_summary(s: dict) -> None:
         who = f"{g['team']}-{g['player']}" if g.get("player") else g["team"]
         print(f"  goal {who} at {g['sim_time']:.1f}s")
     print(f"  {s['sim_seconds']:.1f}s simulated in {s['wall_seconds']:.1f}s wall ({s['real_time_factor']:.2f}x real time)")
+    for name, a in s["agents"].items():
+        if a.get("penalties"):
+            print(f"  {name} penalized: " + ", ".join(f"{k} x{v}" for k, v in sorted(a["penalties"].items())))
     lost = [n for n, a in s["agents"].items() if a["crashed"]]
     if lost:
         print(f"  agents that stopped during the match: {', '.join(lost)}")
@@ -374,6 +414,13 @@ def command(argv: list[str]) -> int:
             robot, sep, item = spec.partition(":")
             if robot not in agents or not sep or "=" not in item or "." not in item.partition("=")[0]:
                 raise ValueError(f"bad --agent-param {spec!r} (expected ROBOT:MODULE.NAME=VALUE with a robot taking part)")
+        RefereeParams.from_config(load_referee_config(args.referee_config))
+        gc_packet.parse_team_numbers(args.team_numbers)
+        check_udp_address(args.udp_address)
+        check_port(args.udp_port, "--udp-port")
+        check_port(args.udp_return_port, "--udp-return-port")
+        if args.external_gc and args.udp:
+            raise ValueError("--external-gc follows another GameController: --udp (ours on UDP) does not go with it")
         for spec in args.crash_agent:
             name, sep, tick = spec.partition("@")
             if name not in agents or not sep or not (tick.isdigit() or tick == "start"):

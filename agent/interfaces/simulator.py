@@ -1,8 +1,10 @@
 """The simulator interface: connects an agent's core to the field server and game controller over Zenoh.
 
 It receives the robot's sensor frame each tick (and the ground truth when a configured provider
-needs it), the game state, and writes them into memory; after the core has run, it sends the
-`MotionCommand` back. Zenoh callbacks only store bytes and wake the main loop; all decoding and
+needs it), the game state (the GameController's RGme packet, decoded by `spl.gc_packet`), and
+writes them into memory; after the core has run, it sends the `MotionCommand` back, and every
+0.5 s of simulated time the robot's status packet (RGrt) to the game controller (over Zenoh and,
+with a `StatusSender` on UDP, to the port 3939 of whoever broadcasts the game state). Zenoh callbacks only store bytes and wake the main loop; all decoding and
 logic happen in the main thread.
 
 Lockstep: before running tick T the interface waits for the sensor frame of T, the truth of T
@@ -12,17 +14,21 @@ takes the newest sensor frame and whatever game state it has; stale frames are s
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
 import zenoh
 
 from agent.interfaces.simulated_camera import SimulatedCamera
-from agent.memory.blocks import FrameInfo, GameState, MotionCommand, RobotIdentity, TeamMessageOut, TeamMessagesIn
+from agent.memory.blocks import BallModel, FrameInfo, GameState, MotionCommand, RobotIdentity, RobotPose, SensorReadings, TeamMessageOut, TeamMessagesIn
 from agent.runtime import AgentRuntime
 from logs.recorder import Recorder
 from teamcomm.channel import TeamChannel
+from spl import gc_packet
 from spl.bus import FIELD_SERVER_ROLE, Keys, Waker, agent_role, undeclare_all
+from spl.rules import attack_sign
+from spl.udp import drain, receiver, sender
 from spl.protocol import CommandFrame, SensorFrame, TruthFrame
 from spl.records import RecordError, decode, encode
 
@@ -31,6 +37,36 @@ STOP_TICK = -1
 """A sensor frame with this tick ends the match for the agent."""
 WAKE_TICK = -2
 """A sensor frame with this tick only wakes the loop (the field server left, or nothing came)."""
+STATUS_PERIOD_TICKS = 50
+"""Ticks between robot status packets (2 Hz)."""
+PACKET_WINDOW = 128
+"""Packet numbers this far behind the one taken are old (8-bit numbers wrap)."""
+
+
+class StatusSender:
+    """UDP side of the status packets: listens to the game-state broadcasts to learn who sends
+    them, and answers that address on the return port."""
+
+    def __init__(self, data_port: int = gc_packet.GAMECONTROLLER_DATA_PORT, return_port: int = gc_packet.GAMECONTROLLER_RETURN_PORT) -> None:
+        self.listen = receiver(data_port)
+        self.out = sender(broadcast=False)
+        self.return_port = return_port
+        self.gc_address: str | None = None
+        self.sent = 0
+
+    def send(self, data: bytes) -> None:
+        for _, addr in drain(self.listen):
+            self.gc_address = addr[0]
+        if self.gc_address is not None:
+            try:
+                self.out.sendto(data, (self.gc_address, self.return_port))
+                self.sent += 1
+            except OSError:
+                pass
+
+    def close(self) -> None:
+        self.listen.close()
+        self.out.close()
 
 
 class SimulatorLink:
@@ -48,6 +84,8 @@ class SimulatorLink:
         self.truth: dict[int, bytes] = {}
         self.game_states: dict[int, bytes] = {}
         self.latest_gc_seq = -1
+        self.latest_packet: bytes | None = None
+        self.packets = gc_packet.PacketFilter((identity.team_number,) if identity.team_number else None)
         self.server_alive = False
         self.server_seen = False
         self.bad_messages = 0
@@ -62,19 +100,20 @@ class SimulatorLink:
         self.waker = Waker(session)
         self.waker.watch(frame_timeout, self.sensor_key, encode(SensorFrame(tick=WAKE_TICK)))
         self.command_pub = session.declare_publisher(keys.command(team, player), express=True, congestion_control=zenoh.CongestionControl.BLOCK)
+        self.status_pub = session.declare_publisher(keys.gc_return(team, player))
         self.token = session.liveliness().declare_token(keys.alive(agent_role(team, player)))
 
     def _on_game_state(self, sample: zenoh.Sample) -> None:
         data = sample.payload.to_bytes()
-        try:
-            gs = decode(GameState, data)
-        except RecordError:
-            with self.cv:
-                self.bad_messages += 1
-            return
         with self.cv:
+            gs = self.packets.decode(data)
+            if gs is None:
+                self.bad_messages += 1
+                return
+            # kept by 8-bit packet number; the main thread unwraps it against the frame's sequence
             self.game_states[gs.sequence] = data
-            self.latest_gc_seq = max(self.latest_gc_seq, gs.sequence)
+            self.latest_packet = data
+            self.latest_gc_seq = gs.sequence
             self.cv.notify_all()
 
     def _on_server_alive(self, sample: zenoh.Sample) -> None:
@@ -94,9 +133,12 @@ class SimulatorLink:
         self.command_pub.put(encode(cmd))
         self.waker.progress()
 
+    def send_status(self, data: bytes) -> None:
+        self.status_pub.put(data)
+
     def close(self) -> None:
         self.waker.close()
-        undeclare_all(*self._subs, self.sensor_sub, self.truth_sub, self.token)
+        undeclare_all(*self._subs, self.sensor_sub, self.truth_sub, self.status_pub, self.token)
 
 
 def _peek_tick(data: bytes) -> int:
@@ -120,6 +162,7 @@ class SimulatorInterface:
         team: TeamChannel | None = None,
         recorder: Recorder | None = None,
         image_log_period: int = 0,
+        status_udp: StatusSender | None = None,
     ) -> None:
         self.runtime = runtime
         self.link = link
@@ -141,6 +184,8 @@ class SimulatorInterface:
         """This process joined a match already running (a restart): it cannot wait for what was
         published before it subscribed, so it takes game states, truth and team messages as they come."""
         self._truth_ahead: bytes | None = None
+        self.status_udp = status_udp
+        self.status_sent = 0
 
     def _next_frame(self) -> SensorFrame | None:
         link = self.link
@@ -171,19 +216,56 @@ class SimulatorInterface:
             return frame
 
     def _game_state_for(self, seq: int, tick: int) -> None:
+        """The game state the frame names by its (unwrapped) packet number `seq`."""
         link = self.link
-        if self.mode == "lockstep" and not (self.joined_late and seq not in link.game_states):
-            if not link.wait(lambda: seq in link.game_states or seq == 0, self.frame_timeout):
+        key = seq & 0xFF
+        if self.mode == "lockstep" and not (self.joined_late and key not in link.game_states):
+            if not link.wait(lambda: key in link.game_states or seq == 0, self.frame_timeout):
                 raise TimeoutError(f"game state {seq} never arrived")
-            data = link.game_states.get(seq)
+            with link.cv:
+                data = link.game_states.get(key) if seq else None
+                for back in range(1, PACKET_WINDOW):
+                    link.game_states.pop((seq - back) & 0xFF, None)
+            number = seq
         else:
-            data = link.game_states.get(link.latest_gc_seq)
-        if data is not None:
-            gs = decode(GameState, data)
-            if gs.sequence != self.game_state.sequence or self.game_state.received_tick < 0:
-                gs.received_tick = tick
-                self.game_state = gs
-                self.runtime.memory.set(gs)
+            with link.cv:
+                data, number = link.latest_packet, link.latest_gc_seq
+        if data is None:
+            return
+        if number != self.game_state.sequence or self.game_state.received_tick < 0:
+            gs = gc_packet.decode_game_state(data)
+            gs.sequence = number
+            gs.received_tick = tick
+            self.game_state = gs
+            self.runtime.memory.set(gs)
+            self._observe_budget(gs, data)
+
+    def _observe_budget(self, gs: GameState, data: bytes) -> None:
+        """The GameController's message budget drives the team-message budget policy."""
+        policy = getattr(self.team, "policy", None)
+        if policy is None or not hasattr(policy, "observe_team_budget") or len(data) != gc_packet.PACKET.size:
+            return
+        own = gs.team_info(self.runtime.identity.team)
+        if own.team_number:
+            policy.observe_team_budget(own.message_budget, players=len(self.team.teammates) + 1)
+
+    def _status(self, frame: SensorFrame) -> None:
+        """The robot status packet (RGrt), pose in the frame of the goal the robot attacks."""
+        mem = self.runtime.memory
+        ident = self.runtime.identity
+        sign = attack_sign(self.game_state, ident.team)
+        pose = mem.get(RobotPose) if mem.has(RobotPose) else RobotPose()
+        ball = mem.get(BallModel) if mem.has(BallModel) else BallModel()
+        fallen = mem.get(SensorReadings).fallen if mem.has(SensorReadings) else False
+        seen = ball.valid and math.isfinite(ball.age) and ball.age < 1e6
+        st = gc_packet.RobotStatus(player=ident.player, team_number=ident.team_number, fallen=1 if fallen else 0,
+                                   x=pose.x * sign, y=pose.y * sign, theta=math.remainder(pose.theta + (0.0 if sign > 0 else math.pi), 2 * math.pi),
+                                   ball_age=ball.age if seen else -1.0, ball_x=ball.rel_x if seen else 0.0, ball_y=ball.rel_y if seen else 0.0)
+        data = gc_packet.pack_status(st)
+        self.link.send_status(data)
+        if self.status_udp is not None:
+            self.status_udp.send(data)
+        self.status_sent += 1
 
     def _truth_for(self, tick: int):
         sub = self.link.truth_sub
@@ -272,6 +354,8 @@ class SimulatorInterface:
                 self._log_team_events(self.team.send(mem.get(TeamMessageOut), frame.tick, frame.sim_time), frame.sim_time)
             team_seq = self.team.last_sent_seq
         self.link.send(CommandFrame(tick=frame.tick, command=cmd, team_sequence=team_seq))
+        if frame.tick % STATUS_PERIOD_TICKS == 0:
+            self._status(frame)
         self.last_tick = frame.tick
         return True
 
