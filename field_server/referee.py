@@ -178,6 +178,7 @@ class BallHoldingParams:
     zone_front: float = 100.0
     zone_half_width: float = 60.0
     contact_counts: bool = True
+    contact_walk_speed: float = 50.0
     goalkeeper_exempt: bool = True
 
 
@@ -417,7 +418,8 @@ class PenaltyReferee:
             dx, dy = obs.ball_x - r.x, obs.ball_y - r.y
             rel_x, rel_y = c * dx + s * dy, -s * dx + c * dy
             in_zone = pp.zone_back <= rel_x <= pp.zone_front and abs(rel_y) <= pp.zone_half_width
-            kept = in_zone or (pp.contact_counts and k in touching)
+            walking = math.hypot(r.walk_vx, r.walk_vy) >= pp.contact_walk_speed
+            kept = in_zone or (pp.contact_counts and walking and k in touching)
             goal = obs.defended_goal.get(r.team, "")
             exempt = pp.goalkeeper_exempt and r.player == self.params.penalty.goalkeeper and goal and self.in_own_penalty_area(r, goal, 0.0)
             cond = pp.enabled and kept and not exempt and not r.fallen

@@ -141,11 +141,11 @@ def test_a_robot_on_the_sideline_has_not_left_the_field():
 
 
 # ---- ball holding -------------------------------------------------------------------------------------
-def holding_script(hold_seconds, player=4, x=0.0, ball_rel=(60.0, 0.0), contact=False):
+def holding_script(hold_seconds, player=4, x=0.0, ball_rel=(60.0, 0.0), contact=False, walk=0.0):
     def script(t):
         holding = t < hold_seconds
         ball = (x + ball_rel[0], ball_rel[1]) if holding else (x + 600.0, 0.0)
-        return [robot(f"blue-{player}", x, 0.0)], [], [f"blue-{player}"] if contact and holding else [], ball
+        return [robot(f"blue-{player}", x, 0.0, walk_vx=walk)], [], [f"blue-{player}"] if contact and holding else [], ball
     return script
 
 
@@ -156,8 +156,12 @@ def test_the_ball_kept_between_the_legs_is_ball_holding():
 
 
 def test_the_ball_kept_against_the_robot_is_ball_holding():
-    calls = run(holding_script(5.0, ball_rel=(140.0, 40.0), contact=True), 4.0)
+    calls = run(holding_script(5.0, ball_rel=(140.0, 40.0), contact=True, walk=100.0), 4.0)
     assert [c.penalty for c in calls] == ["ball_holding"] and "against it" in calls[0].evidence
+
+
+def test_a_ball_resting_against_a_standing_robot_is_not_kept():
+    assert run(holding_script(10.0, ball_rel=(140.0, 40.0), contact=True, walk=0.0), 5.0) == []
 
 
 def test_the_ball_in_front_of_the_feet_is_no_holding():
