@@ -195,6 +195,8 @@ class FieldServer:
                 raise ParticipantMissing("never joined: " + ", ".join(missing))
         self.active = list(self.config.agents)
         if self.external is not None:
+            print(f"spl field-server: every robot joined; waiting for GameController packets on UDP port {self.config.udp_port}",
+                  file=sys.stderr, flush=True)
             deadline = time.monotonic() + self.config.start_timeout
             while self.gc_sequence == 0 and not self._follow_external():
                 if time.monotonic() > deadline:
@@ -302,7 +304,7 @@ class FieldServer:
         if prev.teams and gs.first_half != prev.first_half:
             placements += [PlacementCommand(kind="ball", x=0.0, y=0.0), PlacementCommand(kind="sideline_positions")]
         self.game = gs
-        if gs.state != prev.state:
+        if gs.state != prev.state or not prev.teams:
             self.recorder.write("/game_state", gs, w.sim_time)
         if gs.state == "playing":
             w.freeze_ball(None)
