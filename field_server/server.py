@@ -246,12 +246,26 @@ class FieldServer:
                 elif code == 0 and r.penalized:
                     r.penalized = False
                     if r.active:
-                        bx, by, _, _ = w.ball_state()
-                        entries = sideline_entry_position(r.player, attack_sign(gs, r.team), w.geometry)
-                        x, y, th = max(entries, key=lambda e: math.hypot(e[0] - bx, e[1] - by))
+                        x, y, th = self._entry_point(key, gs)
                         w.place_robot(key, x, y, th)
                         w.set_command(key, 0.0, 0.0, 0.0, None, False)
                         self._robot_event("robot_returned", key)
+
+    def _entry_point(self, key: str, gs: GameState) -> tuple[float, float, float]:
+        """Where a released robot comes back: its own half's sideline farther from the ball, or the
+        other one (or further towards its goal) when a robot stands there."""
+        w = self.world
+        r = w.robots[key]
+        bx, by, _, _ = w.ball_state()
+        sign = attack_sign(gs, r.team)
+        others = [w.robot_pose(k)[:2] for k, o in w.robots.items() if k != key and o.active and not o.penalized]
+        entries = sorted(sideline_entry_position(r.player, sign, w.geometry), key=lambda e: -math.hypot(e[0] - bx, e[1] - by))
+        for step in range(4):
+            for x, y, th in entries:
+                x -= sign * 500.0 * step
+                if all(math.hypot(x - ox, y - oy) > 400.0 for ox, oy in others):
+                    return x, y, th
+        return entries[0]
 
     def _call_penalties(self) -> None:
         """The automatic referee's penalty calls on this tick."""

@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "agent": ("agent.process", "Run one robot's agent process"),
     "replay": ("agent.interfaces.replay", "Run a recorded agent log back through the agent's logic"),
     "log-info": ("logs.info", "Summarize an MCAP log: channels, counts, time range"),
+    "referee-log": ("tools.referee_log", "The referee's decisions in a field.mcap: penalties with evidence, goals, outs"),
     "accuracy": ("tools.accuracy", "Agents' pose and ball errors against the truth in a match folder"),
     "bench": ("bench.run", "Benchmarks printing JSON figures (match, vision, teamcomm, ...)"),
     "vision": ("tools.vision.frame", "Run vision on a saved frame and print detections"),
