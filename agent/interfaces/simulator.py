@@ -15,6 +15,7 @@ takes the newest sensor frame and whatever game state it has; stale frames are s
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
 
@@ -109,6 +110,9 @@ class SimulatorLink:
             gs = self.packets.decode(data)
             if gs is None:
                 self.bad_messages += 1
+                if self.bad_messages <= 5:
+                    print(f"spl agent {self.identity.team}-{self.identity.player}: rejected a game state packet ({self.packets.last_error})",
+                          file=sys.stderr, flush=True)
                 return
             # kept by 8-bit packet number; the main thread unwraps it against the frame's sequence
             self.game_states[gs.sequence] = data
