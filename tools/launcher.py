@@ -371,7 +371,6 @@ class Launcher:
             "external_gc": bool(self.args.external_gc),
             "external_gc_packets": field.get("external_gc_packets"),
             "udp_packets_sent": int(gc.get("udp_packets_sent", 0)),
-            "status_packets": gc.get("status_packets", {}),
         }
 
 

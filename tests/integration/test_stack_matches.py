@@ -61,11 +61,19 @@ def test_vision_and_ukf_match_sees_the_ball_where_it_is(tmp_path):
     assert models and all(len(m.hypotheses) >= 1 for _, m in models[::50])
 
 
+NO_PENALTIES = "".join(f"[{rule}]\nenabled = false\n" for rule in (
+    "player_pushing", "illegal_defender", "leaving_the_field", "ball_holding", "inactive_player", "request_for_pickup"))
+"""A referee that calls no penalty: a robot that sees only the ball cannot find itself again after a
+re-entry from the sideline, which is not what these matches measure."""
+
+
 @pytest.fixture(scope="module")
 def sharing(tmp_path_factory):
     out = tmp_path_factory.mktemp("sharing")
+    referee = out / "no-penalties.toml"
+    referee.write_text(NO_PENALTIES)
     common = ["--agents", "blue-4,blue-2,blue-3,red-4", "--perception", "oracle", "--world-model", "ukf", "--halves", "1", "--half-seconds", "30",
-              "--ready-seconds", "5", "--seed", "4"]
+              "--ready-seconds", "5", "--seed", "4", "--referee-config", str(referee)]
     for spec in BALL_ONLY + ["blue-4:OraclePerception.robot_rate=0"]:
         common += ["--agent-param", spec]
     on = match(out, *common, "--team-policy", "rate")
