@@ -45,6 +45,7 @@ from field_server.body_model import (
     integrate_odometry,
     limit_command,
 )
+from field_server.referee import RefereeObservation, RobotObservation
 from spl.field import SPL_2011, FieldGeometry
 from spl.geometry import wrap_angle
 from spl.messages import GroundTruth, RobotState, SensorReadings
@@ -140,6 +141,8 @@ class LightRobot:
     push_load: float = 0.0
     fall_time: float = 0.0
     falls: int = 0
+    moved: tuple[float, float] = (0.0, 0.0)
+    """mm/s: how fast the robot actually moved in the last step (field frame), collisions included."""
 
     @property
     def key(self) -> str:
@@ -414,6 +417,7 @@ class LightWorld:
         """Advance one 10 ms tick."""
         dt = TICK_SECONDS
         robots = [r for r in self._order if r.active]
+        start = [(r.x, r.y) for r in robots]
         self.touched = []
         self.contacts = []
         want = [self._walk(r, dt) for r in robots]
@@ -429,9 +433,10 @@ class LightWorld:
             self._ball(robots, dt)
         hl = self.geometry.carpet_length / 2.0 + 1500.0
         hw = self.geometry.carpet_width / 2.0 + 1500.0
-        for r in robots:
+        for r, (x0, y0) in zip(robots, start):
             r.x = clamp(r.x, -hl, hl)
             r.y = clamp(r.y, -hw, hw)
+            r.moved = ((r.x - x0) / dt, (r.y - y0) / dt)
         self.sim_time += dt
 
     # ---- reading ------------------------------------------------------------------------------
@@ -449,6 +454,22 @@ class LightWorld:
     def robot_contacts(self) -> list[tuple[str, str]]:
         """Pairs of robots in contact in the last step, with the push on each (`robots[key].push`, N)."""
         return self.contacts
+
+    def referee_observation(self, state: str, defended_goal: dict[str, str]) -> RefereeObservation:
+        """What the penalty rules look at on this tick (as `FieldWorld.referee_observation`)."""
+        lying = self.settings.balance.lying_seconds
+        robots = []
+        for r in self._order:
+            c, s = math.cos(r.theta), math.sin(r.theta)
+            robots.append(RobotObservation(
+                team=r.team, player=r.player, x=r.x, y=r.y, theta=r.theta, vx=r.moved[0], vy=r.moved[1],
+                walk_vx=c * r.vel[0] - s * r.vel[1], walk_vy=s * r.vel[0] + c * r.vel[1], omega=r.vel[2], push_force=r.push,
+                fallen=r.fallen, getting_up=r.fallen and r.fall_time >= lying, kicking=r.kick_active,
+                penalized=r.penalized, active=r.active, falls=r.falls,
+            ))
+        bx, by, bvx, bvy = self.ball_state()
+        return RefereeObservation(sim_time=self.sim_time, state=state, ball_x=bx, ball_y=by, ball_vx=bvx, ball_vy=bvy, robots=robots,
+                                  contacts=list(self.contacts), ball_contacts=sorted(set(self.touched)), defended_goal=defended_goal)
 
     def sensors(self, key: str) -> SensorReadings:
         """What the robot's own sensors report (no field pose)."""
