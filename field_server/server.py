@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import struct
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -16,9 +17,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import zenoh
 
+from spl import gc_packet
 from spl.rules import attack_sign, initial_position
 from spl.messages import GameState
+from spl.udp import drain, receiver
 from field_server.officiating import Officials
+from field_server.referee import RefereeParams
 from field_server.body_model import camera_due
 from field_server.world import TICK_SECONDS, FieldWorld, WalkNoise
 from logs.recorder import Recorder
@@ -54,6 +58,16 @@ class ServerConfig:
     max_sim_seconds: float = 7200.0
     """Safety limit of simulated time."""
     out_dir: str = "runs"
+    referee: RefereeParams = field(default_factory=RefereeParams)
+    """The penalty rules' thresholds (config/referee.toml)."""
+    external_gc: bool = False
+    """Follow a GameController broadcasting on UDP instead of our game controller process."""
+    udp_port: int = gc_packet.GAMECONTROLLER_DATA_PORT
+    """External GameController: the UDP port its packets arrive on."""
+    team_numbers: tuple[int, int] = (1, 2)
+    """GameController team numbers of blue and red."""
+    halves: int = 2
+    """External GameController: the game is over when this half finishes."""
 
 
 class ParticipantMissing(RuntimeError):
@@ -69,7 +83,15 @@ class FieldServer:
         ss = np.random.SeedSequence(config.seed, spawn_key=(100,))
         self.rng = np.random.default_rng(ss)
         self.world = FieldWorld(self.rng)
-        self.officials = Officials(self.world)
+        self.officials = Officials(self.world, config.referee, advisory=config.external_gc)
+        self.team_sent = {"blue": 0, "red": 0}
+        """team messages each team has sent (the GameController's message budget counts them)"""
+        self.external = None
+        if config.external_gc:
+            self.external = receiver(config.udp_port)
+            self.packet_filter = gc_packet.PacketFilter(config.team_numbers)
+            self.unwrapper = gc_packet.SequenceUnwrapper()
+            self.state_pub = session.declare_publisher(self.keys.game_state, express=True, congestion_control=zenoh.CongestionControl.BLOCK)
         self.cv = threading.Condition()
         self.bad_commands = 0
         self.alive: set[str] = set()
@@ -139,7 +161,7 @@ class FieldServer:
 
     # ---- start ----------------------------------------------------------------------------------------
     def expected_roles(self) -> list[str]:
-        roles = [GAMECONTROLLER_ROLE]
+        roles = [] if self.config.external_gc else [GAMECONTROLLER_ROLE]
         for a in self.config.agents:
             team, player = a.split("-")
             roles.append(agent_role(team, int(player)))
@@ -153,6 +175,14 @@ class FieldServer:
                 missing = [r for r in roles if r not in self.alive]
                 raise ParticipantMissing("never joined: " + ", ".join(missing))
         self.active = list(self.config.agents)
+        if self.external is not None:
+            print(f"spl field-server: every robot joined; waiting for GameController packets on UDP port {self.config.udp_port}",
+                  file=sys.stderr, flush=True)
+            deadline = time.monotonic() + self.config.start_timeout
+            while self.gc_sequence == 0 and not self._follow_external():
+                if time.monotonic() > deadline:
+                    raise ParticipantMissing(f"no GameController packet on UDP port {self.config.udp_port} within {self.config.start_timeout:.0f} s")
+                time.sleep(0.05)
 
     # ---- per tick ---------------------------------------------------------------------------------------
     def _apply_reply(self, reply: ControllerReply) -> None:
@@ -163,12 +193,56 @@ class FieldServer:
         placements = self.officials.apply_reply(reply)
         if self.game.state != prev_state:
             self.recorder.write("/game_state", self.game, self.world.sim_time)
+        self._record_officials()
         for pc in placements:
             self.recorder.write("/placements", pc, self.world.sim_time)
 
+    def _record_officials(self) -> None:
+        for ev in self.officials.take_records():
+            self.recorder.write("/referee", ev, self.world.sim_time)
+
+    # ---- following an external GameController --------------------------------------------------------
+    def _follow_external(self) -> bool:
+        """Take the GameController packets that arrived; True when one was accepted."""
+        took = False
+        for data, sender in drain(self.external):
+            gs = self.packet_filter.decode(data)
+            if gs is None:
+                why = self.packet_filter.last_error
+                if sum(self.packet_filter.rejected.values()) <= 5:
+                    print(f"spl field-server: rejected a GameController packet from {sender[0]}:{sender[1]} ({why})", file=sys.stderr)
+                self.recorder.write("/referee", RefereeEvent(kind="packet_rejected", evidence=why, sim_time=self.world.sim_time), self.world.sim_time)
+                continue
+            full = self.unwrapper.unwrap(gs.sequence, hint=self.gc_sequence)
+            gs.sequence = full
+            self.state_pub.put(data)  # the agents decode the same bytes
+            self.gc_sequence = full
+            self._follow_state(gs)
+            took = True
+        return took
+
+    def _follow_state(self, gs: GameState) -> None:
+        """The external GameController's state: the officials place the ball and robots."""
+        prev = self.game
+        w = self.world
+        placements = self.officials.follow(gs)
+        self.game = gs
+        if gs.state != prev.state or not prev.teams:
+            self.recorder.write("/game_state", gs, w.sim_time)
+        self._record_officials()
+        for pc in placements:
+            self.recorder.write("/placements", pc, w.sim_time)
+        if gs.state == "finished" and (self.config.halves == 1 or not gs.first_half):
+            self.game_over = True
+
     def _exchange_with_controller(self) -> None:
+        if self.external is not None:
+            self._follow_external()
+            self.events_pending = []
+            return
         lockstep = self.config.mode == "lockstep"
-        clock = ClockFrame(tick=self.tick, sim_time=self.world.sim_time, events=self.events_pending)
+        clock = ClockFrame(tick=self.tick, sim_time=self.world.sim_time, events=self.events_pending,
+                           team_messages=[self.team_sent["blue"], self.team_sent["red"]])
         self.events_pending = []
         self.clock_pub.put(pack(clock))
         reply = None
@@ -260,6 +334,8 @@ class FieldServer:
             self.frames_answered[a] += 1
             c = cf.command
             self.world.set_command(a, c.walk_vx, c.walk_vy, c.walk_omega, c.joint_targets or None, c.kick_active, c.camera)
+            old = self.team_sequences[a]
+            self.team_sent[a.split("-")[0]] += cf.team_sequence - old if cf.team_sequence >= old else cf.team_sequence
             self.team_sequences[a] = cf.team_sequence
 
     def _drop_agent(self, a: str) -> None:
@@ -324,7 +400,7 @@ class FieldServer:
         self._collect_commands()
         t3 = time.perf_counter()
         self.world.step()
-        events = self.officials.observe(self.world.sim_time)
+        events = self.officials.observe(self.world.sim_time, self.tick)
         t4 = time.perf_counter()
         tm["controller"] += t1 - t0
         tm["publish"] += t2 - t1
@@ -335,6 +411,7 @@ class FieldServer:
         for ev in events:
             self.events_pending.append(ev)
             self.recorder.write("/referee", ev, self.world.sim_time)
+        self._record_officials()
         self.tick += 1
         if self.tick % 100 == 0:
             self.status_pub.put(pack(self.status()))
@@ -363,6 +440,9 @@ class FieldServer:
             "goals": self.officials.goals, "ball_trajectory_sha256": self.ball_hash.hexdigest(),
             "frames_sent": self.frames_sent, "frames_answered": self.frames_answered,
             "falls": {k: r.falls for k, r in self.world.robots.items()}, "lost_agents": self.lost, "readmitted_agents": self.readmitted, "game_over": self.game_over,
+            "penalties": {k: dict(sorted(v.items())) for k, v in self.officials.penalty_counts.items()}, "penalty_calls": self.officials.penalty_calls,
+            "score": {t.team: t.score for t in self.game.teams}, "team_messages": dict(self.team_sent),
+            "external_gc_packets": self.packet_filter.summary() if self.external is not None else None,
             "tick_ms": {k: round(v / max(1, self.tick) * 1000.0, 4) for k, v in self.timing.items()},
         }
 
@@ -375,4 +455,6 @@ class FieldServer:
     def close(self) -> None:
         self.waker.close()
         undeclare_all(*self._subs, self.command_sub, self.reply_sub, self.token)
+        if self.external is not None:
+            self.external.close()
         self.world.close()

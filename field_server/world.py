@@ -46,6 +46,7 @@ with quiet_stdout():
     from pybullet_utils import bullet_client
 
 from spl.messages import GroundTruth, RobotState, SensorReadings
+from field_server.referee import RefereeObservation, RobotObservation
 from field_server.robot_model import urdf_path
 from spl.field import SPL_2011, FieldGeometry
 from spl.geometry import wrap_angle
@@ -120,6 +121,8 @@ class SimRobot:
     fall_pitch: float = 0.0
     """rad: +pi/2 fell forwards, -pi/2 backwards."""
     falls: int = 0
+    push_force: float = 0.0
+    """N: horizontal force the torso constraint applied on the last step (the walk's load)."""
 
     @property
     def key(self) -> str:
@@ -305,13 +308,16 @@ class FieldWorld:
         """Falls: a torso pushed hard for long enough goes down; a fallen robot gets up again."""
         rule = self.settings.balance
         if r.fallen:
+            r.push_force = 0.0
             r.fall_time += dt
             if r.fall_time >= rule.down_seconds:
                 r.fallen = False
                 r.push_load = 0.0
             return
         fx, fy = self.p.getConstraintState(r.constraint)[:2]
-        r.push_load, falls = rule.accumulate(r.push_load, math.hypot(fx, fy), dt)
+        force = math.hypot(fx, fy)
+        r.push_force = force
+        r.push_load, falls = rule.accumulate(r.push_load, force, dt)
         if falls:
             r.fallen = True
             r.falls += 1
@@ -353,15 +359,17 @@ class FieldWorld:
         return pos[0] * 1000.0, pos[1] * 1000.0, vel[0] * 1000.0, vel[1] * 1000.0
 
     def ball_touchers(self) -> list[str]:
-        """Robots whose bodies touch the ball now (keys)."""
-        keys = {r.body: r.key for r in self.robots.values()}
+        """Robots on the field whose bodies touch the ball now (keys)."""
+        keys = {r.body: r.key for r in self.robots.values() if r.active}
         return [keys[c[2]] for c in self.p.getContactPoints(bodyA=self.ball) if c[2] in keys]
 
     def robot_contacts(self) -> list[tuple[str, str]]:
-        """Pairs of robots whose bodies touch now (keys)."""
-        keys = {r.body: r.key for r in self.robots.values()}
+        """Pairs of robots on the field whose bodies touch now (keys)."""
+        keys = {r.body: r.key for r in self.robots.values() if r.active}
         pairs = set()
         for r in self.robots.values():
+            if not r.active:
+                continue
             for c in self.p.getContactPoints(bodyA=r.body):
                 other = keys.get(c[2])
                 if other is not None and other != r.key:
@@ -399,6 +407,25 @@ class FieldWorld:
             kick_active=r.kick_active,
             fallen=r.fallen,
         )
+
+    def referee_observation(self, state: str, defended_goal: dict[str, str]) -> RefereeObservation:
+        """What the penalty rules look at on this tick (see field_server.referee)."""
+        p = self.p
+        robots = []
+        for r in self.robots.values():
+            pos, orn = p.getBasePositionAndOrientation(r.body)
+            lin, ang = p.getBaseVelocity(r.body)
+            yaw = p.getEulerFromQuaternion(orn)[2]
+            c, s = math.cos(r.yaw), math.sin(r.yaw)
+            robots.append(RobotObservation(
+                team=r.team, player=r.player, x=pos[0] * 1000.0, y=pos[1] * 1000.0, theta=yaw, vx=lin[0] * 1000.0, vy=lin[1] * 1000.0,
+                walk_vx=c * r.vel[0] - s * r.vel[1], walk_vy=s * r.vel[0] + c * r.vel[1], omega=ang[2], push_force=r.push_force,
+                fallen=r.fallen, getting_up=r.fallen and r.fall_time >= self.settings.balance.lying_seconds, kicking=r.kick_active,
+                penalized=r.penalized, active=r.active, falls=r.falls,
+            ))
+        bx, by, bvx, bvy = self.ball_state()
+        return RefereeObservation(sim_time=self.sim_time, state=state, ball_x=bx, ball_y=by, ball_vx=bvx, ball_vy=bvy, robots=robots,
+                                  contacts=self.robot_contacts(), ball_contacts=sorted(set(self.ball_touchers())), defended_goal=defended_goal)
 
     def truth(self) -> GroundTruth:
         bx, by, bvx, bvy = self.ball_state()

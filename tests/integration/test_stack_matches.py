@@ -55,10 +55,19 @@ def test_vision_and_ukf_match_sees_the_ball_where_it_is(spl_match):
     assert models and all(len(m.hypotheses) >= 1 for _, m in models[::50])
 
 
+NO_PENALTIES = "".join(f"[{rule}]\nenabled = false\n" for rule in (
+    "player_pushing", "illegal_defender", "leaving_the_field", "ball_holding", "inactive_player", "request_for_pickup"))
+"""A referee that calls no penalty: a robot that sees only the ball cannot find itself again after a
+re-entry from the sideline, which is not what these matches measure."""
+
+
 @pytest.fixture
-def sharing(spl_match):
+def sharing(spl_match, tmp_path_factory):
+    referee = tmp_path_factory.getbasetemp() / "no-penalties.toml"  # one path per session: the matches stay cached
+    referee.write_text(NO_PENALTIES)
     common = dict(agents="blue-4,blue-2,blue-3,red-4", perception="oracle", world_model="ukf", halves=1, half_seconds=30,
-                  ready_seconds=5, seed=4, agent_param=BALL_ONLY + ["blue-4:OraclePerception.robot_rate=0"])
+                  ready_seconds=5, seed=4, agent_param=BALL_ONLY + ["blue-4:OraclePerception.robot_rate=0"],
+                  referee_config=str(referee))
     on = match(spl_match, **common, team_policy="rate")
     off = match(spl_match, **common, team_policy="off")
     return on, off

@@ -35,9 +35,11 @@ from agent.runtime import AgentRuntime
 from field_server.body_model import TICK_SECONDS, WalkNoise, camera_due
 from field_server.light_world import KickOutcome, LightSettings, LightWorld
 from field_server.officiating import Officials
+from field_server.referee import RefereeParams
 from gamecontroller.state_machine import GameController, MatchRules
 from spl.enums import Penalty
 from spl.messages import GameState
+from spl.penalties import load_referee_config
 from spl.protocol import RefereeEvent
 from spl.records import decode, encode
 from spl.rules import attack_sign, initial_position
@@ -76,6 +78,8 @@ class GameSettings:
     kick_outcome: KickOutcome | None = None
     """None: the measured one (`tools/sim/data/kick_outcome.json`)."""
     max_sim_seconds: float = 7200.0
+    referee: RefereeParams | None = None
+    """The penalty rules' thresholds; None: `config/referee.toml`, as in a match."""
 
     def config_for(self, team: str) -> AgentConfig:
         given = self.blue if team == "blue" else self.red
@@ -116,8 +120,10 @@ class HeadlessGame:
                 raise ValueError(f"{team}: the light world carries out light motion only (motion {cfg.motion!r} given)")
         self.rng = np.random.default_rng(np.random.SeedSequence(s.seed, spawn_key=(100,)))
         self.world = LightWorld(self.rng, settings=s.light, kick=s.kick_outcome or load_kick_outcome())
-        self.gc = GameController(MatchRules(half_seconds=s.half_seconds, halves=s.halves, ready_seconds=s.ready_seconds))
-        self.officials = Officials(self.world)
+        referee = s.referee or RefereeParams.from_config(load_referee_config())
+        self.gc = GameController(MatchRules(half_seconds=s.half_seconds, halves=s.halves, ready_seconds=s.ready_seconds,
+                                            removal_seconds=referee.penalty.removal_seconds))
+        self.officials = Officials(self.world, referee)
         self.air = LocalTeamAir()
         radio = s.radio or RadioConfig(seed=s.seed)
         start = GameState()
@@ -241,7 +247,8 @@ class HeadlessGame:
         if cam and self.on_frame is not None:
             self.on_frame(self)
         w.step()
-        self.events_pending.extend(self.officials.observe(w.sim_time))
+        self.events_pending.extend(self.officials.observe(w.sim_time, tick))
+        self.officials.take_records()  # robots removed and returned: a headless game keeps no log
         bx, by = w.ball
         self.ball_hash.update(struct.pack("<2d", round(bx, 3), round(by, 3)))
         self._statistics()
