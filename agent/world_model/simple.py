@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from spl.rules import attack_sign, initial_position, ready_position
 from agent.framework.module import COGNITION, Module
 from agent.memory.blocks import (
@@ -38,18 +36,24 @@ from spl.geometry import wrap_angle
 
 
 
-def rigid_fit(field_pts: np.ndarray, rel_pts: np.ndarray) -> tuple[float, float, float]:
-    """Pose (x, y, theta) that maps robot-relative points onto field points (least squares)."""
-    mf = field_pts.mean(axis=0)
-    mr = rel_pts.mean(axis=0)
-    a = rel_pts - mr
-    b = field_pts - mf
-    s_cos = float(np.sum(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]))
-    s_sin = float(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]))
+def rigid_fit(field_pts, rel_pts) -> tuple[float, float, float]:
+    """Pose (x, y, theta) that maps robot-relative points onto field points (least squares).
+
+    Points are sequences of (x, y); plain floats (a few points per frame, for every robot)."""
+    n = len(field_pts)
+    mfx = sum(p[0] for p in field_pts) / n
+    mfy = sum(p[1] for p in field_pts) / n
+    mrx = sum(p[0] for p in rel_pts) / n
+    mry = sum(p[1] for p in rel_pts) / n
+    s_cos = s_sin = 0.0
+    for (fx, fy), (rx, ry) in zip(field_pts, rel_pts):
+        ax, ay, bx, by = rx - mrx, ry - mry, fx - mfx, fy - mfy
+        s_cos += ax * bx + ay * by
+        s_sin += ax * by - ay * bx
     th = math.atan2(s_sin, s_cos)
     c, s = math.cos(th), math.sin(th)
-    tx = mf[0] - (c * mr[0] - s * mr[1])
-    ty = mf[1] - (s * mr[0] + c * mr[1])
+    tx = mfx - (c * mrx - s * mry)
+    ty = mfy - (s * mrx + c * mry)
     return tx, ty, th
 
 
@@ -70,12 +74,20 @@ class SimpleWorldModel(Module):
     def __init__(self, memory, rng, params=None):
         super().__init__(memory, rng, params)
         self.field = SPL_2011
-        self.pose = None  # np.array([x, y, theta])
+        # match candidates per percept kind, built once
+        self._post_candidates = {
+            (colour, side): [(f"{p.colour}-{p.side}", p.x, p.y) for p in self.field.goal_posts
+                             if p.colour == colour and (side == "unknown" or p.side == side)]
+            for colour in ("yellow", "blue") for side in ("left", "right", "unknown")}
+        self._intersection_candidates: dict[str, list[tuple[str, float, float]]] = {}
+        for i in self.field.intersections:
+            self._intersection_candidates.setdefault(i.kind, []).append((i.name, i.x, i.y))
+        self.pose = None  # [x, y, theta]
         self.sigma = 500.0
         self.last_odo = None
         self.last_state = ""
         self.last_half = True
-        self.ball = np.zeros(4)  # x, y, vx, vy
+        self.ball = [0.0, 0.0, 0.0, 0.0]  # x, y, vx, vy
         self.ball_seen_time = -1e9
         self.last_time = None
         self.opponents: list[list[float]] = []  # x, y, last_seen
@@ -84,22 +96,23 @@ class SimpleWorldModel(Module):
     def _reset_for_game_state(self, gs: GameState, ident: RobotIdentity) -> None:
         sign = attack_sign(gs, ident.team)
         if self.pose is None or (gs.state == "initial" and (self.last_state != "initial" or gs.first_half != self.last_half)):
-            self.pose = np.array(initial_position(ident.player, sign), dtype=float)
+            self.pose = [float(v) for v in initial_position(ident.player, sign)]
             self.sigma = 150.0
         elif gs.state == "set" and self.last_state != "set":
             rx, ry, rth = ready_position(ident.player, gs.kicking_team == ident.team, sign)
             if math.hypot(self.pose[0] - rx, self.pose[1] - ry) > 400.0:
                 # the referee placed the robot at its kick-off spot
-                self.pose = np.array([rx, ry, rth])
+                self.pose = [rx, ry, rth]
                 self.sigma = 200.0
         self.last_state = gs.state
         self.last_half = gs.first_half
 
     def _odometry(self, sensors: SensorReadings) -> None:
-        odo = np.array([sensors.odometry_x, sensors.odometry_y, sensors.odometry_theta])
+        odo = (sensors.odometry_x, sensors.odometry_y, sensors.odometry_theta)
         if self.last_odo is not None:
-            d = odo - self.last_odo
-            c, s = math.cos(-self.last_odo[2]), math.sin(-self.last_odo[2])
+            last = self.last_odo
+            d = (odo[0] - last[0], odo[1] - last[1], odo[2] - last[2])
+            c, s = math.cos(-last[2]), math.sin(-last[2])
             dx, dy = c * d[0] - s * d[1], s * d[0] + c * d[1]  # increment in the robot frame
             c, s = math.cos(self.pose[2]), math.sin(self.pose[2])
             self.pose[0] += c * dx - s * dy
@@ -129,12 +142,9 @@ class SimpleWorldModel(Module):
                 pairs.append(((best[1], best[2]), rel))
 
         for post in goals.posts:
-            cands = [(f"{p.colour}-{p.side}", p.x, p.y) for p in self.field.goal_posts if p.colour == post.colour
-                     and (post.side == "unknown" or p.side == post.side)]
-            match((post.rel_x, post.rel_y), cands)
+            match((post.rel_x, post.rel_y), self._post_candidates.get((post.colour, post.side), []))
         for it in feats.intersections:
-            cands = [(i.name, i.x, i.y) for i in self.field.intersections if i.kind == it.kind]
-            match((it.rel_x, it.rel_y), cands)
+            match((it.rel_x, it.rel_y), self._intersection_candidates.get(it.kind, []))
         if feats.centre_circle_seen:
             match((feats.centre_circle_x, feats.centre_circle_y), [("centre", 0.0, 0.0)])
         return pairs
@@ -142,7 +152,7 @@ class SimpleWorldModel(Module):
     def _correct(self, pairs) -> None:
         p = self.params
         if len(pairs) >= 2:
-            fx, fy, fth = rigid_fit(np.array([a for a, _ in pairs]), np.array([b for _, b in pairs]))
+            fx, fy, fth = rigid_fit([a for a, _ in pairs], [b for _, b in pairs])
             g = p["fit_gain"]
             self.pose[0] += g * (fx - self.pose[0])
             self.pose[1] += g * (fy - self.pose[1])
@@ -181,7 +191,7 @@ class SimpleWorldModel(Module):
                     vx += 0.3 * g * ex / max(dt, 0.03)
                     vy += 0.3 * g * ey / max(dt, 0.03)
             self.ball_seen_time = t
-        self.ball[:] = (x, y, vx, vy)
+        self.ball = [x, y, vx, vy]
 
     def _opponents(self, percept: RobotPercept, ident: RobotIdentity, t: float) -> None:
         for r in percept.robots:
