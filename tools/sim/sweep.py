@@ -153,8 +153,11 @@ def run_local(jobs: list[dict], workers: int, quiet: bool = False) -> list[dict]
 
 
 def run_dask(jobs: list[dict], workers: int, address: str | None, quiet: bool = False) -> list[dict]:
+    import logging
+
     from distributed import Client, LocalCluster, as_completed as dask_completed
 
+    logging.getLogger("distributed").setLevel(logging.ERROR)  # a local cluster's start and stop chatter
     cluster = None
     if address:
         client = Client(address, timeout=30)
