@@ -49,7 +49,7 @@ def test_the_table_is_the_same_whatever_the_workers_and_the_engine():
 
     one = run([*SMALL, "--workers", "1"])
     two = run([*SMALL, "--workers", "2"])
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1") as cluster:
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", host="127.0.0.1") as cluster:
         dask = run([*SMALL, "--engine", "dask", "--address", cluster.scheduler_address])
     assert one["table"] == two["table"] == dask["table"]
     assert len(one["table"]) == 2 and all(r["games"] == 2 for r in one["table"])

@@ -162,7 +162,7 @@ def run_dask(jobs: list[dict], workers: int, address: str | None, quiet: bool = 
     if address:
         client = Client(address, timeout=30)
     else:
-        cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True, dashboard_address=None,
+        cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True, dashboard_address=":0",
                                host="127.0.0.1")
         client = Client(cluster)
     results = []
