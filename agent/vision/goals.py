@@ -230,8 +230,6 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
         # a post leaving the image at a side, or the far one of two in line, shows less than its width
         partly = "hidden_side" in g or bool((g["u0"] <= col_step).any()
                                             or (g["u1"] >= camera.intrinsics.width - 1 - col_step).any())
-        if method == "width" and partly:
-            continue  # neither end nor the whole width seen: no distance to be had
         if method != "width":
             expected = 2.0 * p.post_radius * f / max(math.hypot(ground, camera.position[2]), 1.0)
             measured = max(w, expected) if partly else w
@@ -257,7 +255,7 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
             rel = rel + d_vec / n * p.post_radius
         dist = float(np.hypot(*rel))
         sigma = {"base": 0.04 * dist + dist * dist / max(camera.position[2], 100.0) / f,
-                 "top": 0.06 * dist + 30.0, "width": 0.2 * dist + 50.0}[method]
+                 "top": 0.06 * dist + 30.0, "width": (0.4 if partly else 0.2) * dist + 50.0}[method]
         posts.append(PostDetection(
             colour=GOAL_COLOURS[Colour(g["colour"])], side="unknown", image_x=base_u, image_y=base_v,
             top_y=g["top"], width_px=w, rel_x=float(rel[0]), rel_y=float(rel[1]),
@@ -303,5 +301,11 @@ def _crossbar_side(top_u: float, top_v: float, width: float, horizontal_blobs: B
         if u0 > top_u + reach or u1 < top_u - reach:
             continue
         mid = (u0 + u1) / 2
+        # the bar's edges where it meets the post (a receding bar slopes across the image)
+        runs = horizontal_blobs.runs
+        sl = horizontal_blobs.run_slice(int(i))
+        near = np.abs(runs.x[sl] - top_u) <= reach
+        if near.any():
+            v0, v1 = float(runs.y_start[sl][near].min()), float(runs.y_end[sl][near].max())
         return ("left" if mid > top_u else "right"), float(v0), float(v1)
     return "none", 0.0, 0.0
