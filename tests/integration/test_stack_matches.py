@@ -9,8 +9,13 @@ from collections import Counter
 import numpy as np
 import pytest
 
+from agent.config import COLOUR_TABLE_ATTACHMENT
+from agent.vision.colortable import Colour, ColourTable
+from logs.reader import read_attachments, read_metadata, read_records
 from tools.accuracy import agent_accuracy
-from logs.reader import read_records
+from tools.vision.colortable_build import fit_frames, log_frames
+from field_server.rendering.geometry import Label
+from tools.vision.labels import erode_regions
 
 pytestmark = pytest.mark.match
 
@@ -31,8 +36,31 @@ def run_dir(summary):
 
 
 def test_vision_and_ukf_match_sees_the_ball_where_it_is(tmp_path):
+    # red-1 sees with its own colour table (the shipped one with a colour no camera shows reclassed)
+    shipped = ColourTable.load()
+    venue = shipped.vuy.copy()
+    venue[0, 0, 0] = Colour.GREEN
+    venue_path = tmp_path / "venue.npy"
+    ColourTable(venue).save(venue_path)
     s = match(tmp_path, "--agents", "blue-4,blue-2,red-1", "--perception", "vision", "--world-model", "ukf",
-              "--halves", "1", "--half-seconds", "15", "--ready-seconds", "5", "--seed", "9")
+              "--halves", "1", "--half-seconds", "15", "--ready-seconds", "5", "--seed", "9",
+              "--agent-param", f"red-1:VisionPerception.colortable={venue_path}")
+    # every robot's log holds the table it saw with
+    for agent, table in (("blue-4", shipped), ("blue-2", shipped), ("red-1", ColourTable(venue))):
+        attached = ColourTable.from_bytes(read_attachments(s["logs"][agent])[COLOUR_TABLE_ATTACHMENT])
+        assert attached.sha256 == table.sha256, agent
+        assert read_metadata(s["logs"][agent])["colortable"]["sha256"] == table.sha256
+    assert read_metadata(s["logs"]["red-1"])["colortable"]["path"] == str(venue_path)
+    # a table calibrated from a robot's own logged frames, labelled automatically from the match truth
+    frames, counts = log_frames(s["logs"]["blue-4"], None, margin=2)
+    assert counts["pose_from"] == "truth" and counts["used"] >= 5
+    table = fit_frames(frames, widen=True).table()
+    for f in frames:
+        regions = erode_regions(f.regions, 2)
+        seen = table.segment_paired(f.yuyv.reshape(480, 1280).view("<u4"))
+        for region, c in ((Label.CARPET, Colour.GREEN), (Label.LINE, Colour.WHITE)):
+            if (regions == region).sum() > 200:
+                assert (seen[regions == region] == c).mean() > 0.9, (f.name, c)
     d = run_dir(s)
     truth = {round(t, 3): f.truth for t, f in read_records(s["logs"]["field"], "/truth")}
     rel_errors = []
