@@ -21,7 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("bench.run", "Benchmarks printing JSON figures (match, vision, teamcomm, ...)"),
     "vision": ("tools.vision.frame", "Run vision on a saved frame and print detections"),
     "vision-eval": ("tools.vision.evaluation", "Evaluate vision on rendered scenes against the truth"),
-    "colortable": ("tools.vision.colortable_build", "Build the colour table from rendered frames"),
+    "colortable": ("tools.vision.colortable_build", "Build a colour table (rendered frames, own images, a robot log) or draw one"),
     "loc-eval": ("tools.localization.evaluation", "Evaluate localization in scripted scenarios"),
     "calibrate-kick": ("tools.motion.calibration", "Calibrate the kick engine's distance model"),
 }

@@ -120,7 +120,8 @@ def test_build_from_a_robot_log_labels_its_images_with_the_match_truth(renderer,
     out = tmp_path / "t.npy"
     assert colortable_build.command(["build", "--log", str(tmp_path / "blue-1.mcap"), "--out", str(out)]) == 0
     info = json.loads(capsys.readouterr().out)
-    assert info["log"]["used"] == 2 and info["log"]["pose_from"] == "truth"
+    counts = info["log"][str(tmp_path / "blue-1.mcap")]
+    assert counts["used"] == 2 and counts["pose_from"] == "truth"
     assert info["samples"]["pink"] > 50 and info["samples"]["robot_blue"] > 20
     table = ColourTable.load(out)
     _, yuyv, labels = _view(renderer, 0)

@@ -9,10 +9,11 @@ from one of three sources:
   mask `NAME.labels.png` (one colour per class, as `tools.vision.labels.MASK_BGR`; black: not
   labelled) is taken as labelled; a frame with a pose file `NAME.pose.json` is labelled
   automatically from the field model (see `pose_objects`); other frames are skipped;
-* `--log ROBOT.mcap`: a robot's own log. Its camera images are labelled automatically from its
-  camera matrix of the same frame and its field pose: the truth of `field.mcap` beside the log (or
-  `--truth FILE`) when there is one, with the ball and the other robots; otherwise the robot's own
-  pose estimate (only confident frames, wider margins, field model only).
+* `--log ROBOT.mcap` (repeatable: a team's logs): a robot's own log. Its camera images are
+  labelled automatically from its camera matrix of the same frame and its field pose: the truth
+  of `field.mcap` beside the log (or `--truth FILE`) when there is one, with the ball and the
+  other robots; otherwise the robot's own pose estimate (only confident frames, wider margins,
+  field model only).
 
 Only pixels well inside each labelled region give samples (`--margin` px). The JSON summary
 includes the overlap report of `ColourTableFitter.overlap_report`. `show` draws a table's Y slices.
@@ -321,9 +322,12 @@ def _build(args) -> int:
         info.update(source="images", frames=len(frames), skipped_without_labels=len(skipped),
                     hand_labelled=sum(1 for f in frames if f.classes is not None))
     elif args.log:
-        frames, counts = log_frames(args.log, args.truth, args.margin, args.max_frames)
+        frames, counts = [], {}
+        for path in args.log:
+            got, counts[path] = log_frames(path, args.truth, args.margin, args.max_frames)
+            frames.extend(got)
         if not frames:
-            raise InputError(f"log {args.log}: no camera image could be labelled ({json.dumps(counts)})")
+            raise InputError(f"--log: no camera image could be labelled ({json.dumps(counts)})")
         fitter = fit_frames(frames, widen=not args.no_widen)
         info.update(source="log", frames=len(frames), log=counts)
     else:
@@ -367,7 +371,7 @@ def command(argv: list[str]) -> int:
     b.add_argument("--seed", type=int, default=2011, help="random seed of the rendered scenes (default 2011)")
     b.add_argument("--variation", default="default", help="render the frames as this variation shows them")
     b.add_argument("--images", help="folder of frames with label masks (NAME.labels.png) or poses (NAME.pose.json)")
-    b.add_argument("--log", help="a robot's MCAP log with camera images")
+    b.add_argument("--log", action="append", help="a robot's MCAP log with camera images (repeatable: a team's logs)")
     b.add_argument("--truth", help="field server log with the truth of that match (default: field.mcap beside the log)")
     b.add_argument("--max-frames", type=int, default=None, help="use at most this many of the log's images")
     b.add_argument("--margin", type=int, default=2, help="px kept clear of region boundaries when auto labelling")
