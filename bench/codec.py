@@ -178,8 +178,8 @@ def _figures(objs: list[Any], number: int, repeats: int) -> dict:
 
 def run(argv: list[str]) -> dict:
     p = ArgumentParser(prog="spl bench codec", description="Encode + decode time of the records, former codec against msgspec.")
-    p.add_argument("--number", type=int, default=2000, help="encode+decode rounds per timing run")
-    p.add_argument("--repeats", type=int, default=7, help="timing runs (the best is reported)")
+    p.add_argument("--number", type=int, default=200, help="encode+decode rounds per timing run")
+    p.add_argument("--repeats", type=int, default=50, help="timing runs (the best is reported)")
     args = p.parse_args(argv)
     if args.number < 1 or args.repeats < 1:
         p.error("--number and --repeats must be at least 1")
