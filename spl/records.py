@@ -237,9 +237,12 @@ def from_dict(cls: type[T], d: Any) -> T:
     return _convert_with_nans(cls, d)
 
 
+_type_info = lru_cache(maxsize=None)(msgspec.inspect.type_info)
+
+
 def _convert_with_nans(cls: type[T], plain: Any) -> T:
     try:
-        return msgspec.convert(_nulls_to_nan(msgspec.inspect.type_info(cls), plain), cls)
+        return msgspec.convert(_nulls_to_nan(_type_info(cls), plain), cls)
     except _FAILURES as exc:
         raise _error(cls, exc) from None
 
@@ -263,7 +266,9 @@ def _nulls_to_nan(info: Any, value: Any) -> Any:
         return out
     if isinstance(info, msgspec.inspect.ListType) and type(value) is list:
         item = _unwrap(info.item_type)
-        if isinstance(item, (msgspec.inspect.FloatType, msgspec.inspect.StructType)):
+        if isinstance(item, msgspec.inspect.FloatType):
+            return [math.nan if v is None else v for v in value]
+        if isinstance(item, msgspec.inspect.StructType):
             return [_nulls_to_nan(item, v) for v in value]
     return value
 
