@@ -29,6 +29,7 @@ import math
 import os
 import subprocess
 import sys
+import tempfile
 import uuid
 from contextlib import redirect_stderr
 from dataclasses import dataclass, field
@@ -121,13 +122,13 @@ class Truth:
     def __init__(self, field_log: str) -> None:
         frames = read_records(field_log, "/truth")
         self.t = np.array([t for t, _ in frames])
-        self._frames = [f.truth for _, f in frames]
-        self._ball = np.array([[g.ball_x, g.ball_y, g.ball_vx, g.ball_vy] for g in self._frames]).reshape(-1, 4)
+        truths = [f.truth for _, f in frames]
+        self._ball = np.array([[g.ball_x, g.ball_y, g.ball_vx, g.ball_vy] for g in truths]).reshape(-1, 4)
         self._robots: dict[str, np.ndarray] = {}
-        for i, g in enumerate(self._frames):
+        for i, g in enumerate(truths):
             for r in g.robots:
                 key = f"{r.team}-{r.player}"
-                arr = self._robots.setdefault(key, np.full((len(self._frames), 5), np.nan))
+                arr = self._robots.setdefault(key, np.full((len(truths), 5), np.nan))
                 arr[i] = (r.x, r.y, r.theta, float(r.fallen), float(r.penalized))
 
     def ball_x(self, after: float | None = None, before: float | None = None) -> Series:
@@ -149,12 +150,22 @@ class Truth:
         a = self._robots[name]
         return {k: Series(self.t, a[:, i]) for i, k in enumerate(("x", "y", "theta", "fallen", "penalized"))}
 
+    @classmethod
+    def from_arrays(cls, t: np.ndarray, ball: np.ndarray, robots: dict[str, np.ndarray]) -> "Truth":
+        """The truth from arrays: `t` (N,) s, `ball` (N, 4) x, y, vx, vy, `robots` name → (N, 5)
+        x, y, theta, fallen, penalized (NaN rows where a robot was not on the field)."""
+        truth = cls.__new__(cls)
+        truth.t = np.asarray(t, dtype=float)
+        truth._ball = np.asarray(ball, dtype=float).reshape(-1, 4)
+        truth._robots = {k: np.asarray(v, dtype=float).reshape(-1, 5) for k, v in robots.items()}
+        return truth
+
     def at(self, t: float) -> dict[str, Any]:
         """Ball and every robot at the last truth sample not after `t`."""
         i = max(0, int(np.searchsorted(self.t, t, side="right")) - 1)
-        g = self._frames[i]
-        return {"t": float(self.t[i]), "ball": (g.ball_x, g.ball_y),
-                "robots": {f"{r.team}-{r.player}": (r.x, r.y, r.theta) for r in g.robots}}
+        return {"t": float(self.t[i]), "ball": (float(self._ball[i, 0]), float(self._ball[i, 1])),
+                "robots": {k: (float(a[i, 0]), float(a[i, 1]), float(a[i, 2])) for k, a in sorted(self._robots.items())
+                           if not np.isnan(a[i, 0])}}
 
 
 # =============================================================================== beliefs ===
@@ -167,6 +178,18 @@ class Beliefs:
         self.name = name
         self.log = log
         self._truth = truth
+
+    @classmethod
+    def from_arrays(cls, name: str, truth: Truth, pose: np.ndarray, ball: np.ndarray,
+                    roles: list[tuple[float, str]], kicks: list[tuple[float, str, str]]) -> "Beliefs":
+        """Beliefs from arrays (a headless game's trace): `pose` rows t, x, y, theta, valid;
+        `ball` rows t, x, y, age, valid; role changes and kick decisions."""
+        b = cls(name, "", truth)
+        b.__dict__["_pose"] = np.asarray(pose, dtype=float).reshape(-1, 5)
+        b.__dict__["_ball"] = np.asarray(ball, dtype=float).reshape(-1, 5)
+        b.__dict__["_roles"] = [(float(t), str(r)) for t, r in roles]
+        b.__dict__["_kicks"] = [(float(t), str(k), str(why)) for t, k, why in kicks]
+        return b
 
     @cached_property
     def _pose(self) -> np.ndarray:
@@ -190,17 +213,25 @@ class Beliefs:
         a = self._ball
         return {k: Series(a[:, 0], a[:, i]) for i, k in ((1, "x"), (2, "y"), (3, "age"))}
 
-    def roles(self) -> list[tuple[float, str]]:
-        """(time, role) at every change of the robot's role."""
+    @cached_property
+    def _roles(self) -> list[tuple[float, str]]:
         out: list[tuple[float, str]] = []
         for t, tr in self._trace:
             if not out or out[-1][1] != tr.role:
                 out.append((t, tr.role))
         return out
 
+    @cached_property
+    def _kicks(self) -> list[tuple[float, str, str]]:
+        return [(t, tr.kick_choice, tr.kick_reason) for t, tr in self._trace if tr.kick_choice]
+
+    def roles(self) -> list[tuple[float, str]]:
+        """(time, role) at every change of the robot's role."""
+        return list(self._roles)
+
     def kicks(self) -> list[tuple[float, str, str]]:
         """(time, kick, why) of every kick decision the behaviour logged."""
-        return [(t, tr.kick_choice, tr.kick_reason) for t, tr in self._trace if tr.kick_choice]
+        return list(self._kicks)
 
     def _aligned(self, a: np.ndarray, truth_xy) -> tuple[np.ndarray, np.ndarray]:
         """Belief rows whose time has a truth sample (camera ticks), with that truth."""
@@ -437,22 +468,57 @@ def run_match(*, out: str | None = None, timeout: float | None = None, **options
 
 @dataclass
 class GameResult(SummaryFields):
-    """A headless game's summary (`spl sim --json`) as typed fields; headless games write no logs."""
+    """A headless game's summary (`spl sim --json`) as typed fields, and its trace (`spl sim
+    --trace`: the truth and every robot's beliefs at each camera frame) through the same
+    `truth` and `beliefs(robot)` accessors a match has."""
 
     summary: dict
     command: list[str]
+    trace_path: str = ""
+    """The game's trace file (`.npz`, `tools/sim/trace.py`), empty when none was written."""
 
     @property
     def falls(self) -> int:
         f = self.summary.get("falls", 0)
         return int(sum(f.values())) if isinstance(f, dict) else int(f)
 
+    @cached_property
+    def _trace(self) -> dict[str, np.ndarray]:
+        from tools.sim.trace import load_trace
 
-def run_game(*, timeout: float | None = None, **options: Any) -> GameResult:
+        if not self.trace_path:
+            raise ValueError("this game wrote no trace (run_game(trace=False))")
+        return load_trace(self.trace_path)
+
+    @cached_property
+    def truth(self) -> Truth:
+        d = self._trace
+        robots = {k.split("/", 1)[1]: v for k, v in d.items() if k.startswith("robot/")}
+        return Truth.from_arrays(d["t"], d["ball"], robots)
+
+    def beliefs(self, robot: str) -> Beliefs:
+        d = self._trace
+        if f"pose/{robot}" not in d:
+            names = sorted(k.split("/", 1)[1] for k in d if k.startswith("pose/"))
+            raise KeyError(f"no robot {robot!r} in the game (robots: {', '.join(names)})")
+        decisions = json.loads(str(d["decisions"])).get(robot, {})
+        return Beliefs.from_arrays(robot, self.truth, d[f"pose/{robot}"], d[f"ball_belief/{robot}"],
+                                   decisions.get("roles", []), decisions.get("kicks", []))
+
+
+def run_game(*, timeout: float | None = None, out: str | None = None, trace: bool = True, **options: Any) -> GameResult:
     """Play a headless game (`spl sim`) with its options as keyword arguments; `MatchOptionError`
-    for a bad option before anything starts, `MatchFailed` when the game does not end normally."""
+    for a bad option before anything starts, `MatchFailed` when the game does not end normally.
+    With `trace` (the default) the game's trace goes to `out` (a folder; a temporary one when
+    not given) and `truth` / `beliefs(robot)` read it."""
     options.pop("json", None)
     argv = ["sim", *command_argv("sim", options), "--json"]
+    trace_path = ""
+    if trace:
+        folder = out or tempfile.mkdtemp(prefix="spl-game-")
+        os.makedirs(folder, exist_ok=True)
+        trace_path = os.path.join(folder, f"game-{uuid.uuid4().hex[:8]}.npz")
+        argv += ["--trace", trace_path]
     cmd = [sys.executable, "-m", "tools.cli", *argv]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     if r.returncode != 0:
@@ -462,7 +528,7 @@ def run_game(*, timeout: float | None = None, **options: Any) -> GameResult:
         summary = json.loads(r.stdout.strip().splitlines()[-1])
     except (ValueError, IndexError):
         raise MatchFailed("spl sim printed no summary", "", cmd) from None
-    return GameResult(summary=summary, command=cmd)
+    return GameResult(summary=summary, command=cmd, trace_path=trace_path)
 
 
 __all__ = ["run_match", "run_game", "GameResult", "MatchResult", "MatchOptionError", "MatchFailed", "Series", "Truth", "Beliefs", "Score",

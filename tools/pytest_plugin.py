@@ -72,7 +72,7 @@ def spl_match(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathF
 
 
 @pytest.fixture
-def spl_game(request: pytest.FixtureRequest):
+def spl_game(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
     """Factory: `spl_game(**options)` -> `GameResult` of a headless game (`spl sim` options);
     identical options play once per session (`repeat=N` for another independent game)."""
     cache: dict[str, GameResult] = request.config._spl_cache  # type: ignore[attr-defined]
@@ -80,7 +80,7 @@ def spl_game(request: pytest.FixtureRequest):
     def run(repeat: int = 0, **options: Any) -> GameResult:
         key = _key({**options, "__game": True, "__repeat": repeat})
         if key not in cache:
-            cache[key] = run_game(**options)
+            cache[key] = run_game(out=str(tmp_path_factory.mktemp("spl-game")), **options)
         return cache[key]
 
     return run

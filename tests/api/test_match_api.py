@@ -120,3 +120,22 @@ def test_a_headless_game_through_the_fixture_is_deterministic(spl_game):
     assert (a.ball_trajectory_sha256, a.score) == (b.ball_trajectory_sha256, b.score)
     with pytest.raises(MatchOptionError, match="unknown option 'seeed'"):
         spl_game(seeed=5)
+
+
+def test_a_headless_game_answers_the_same_questions_as_a_match(spl_game):
+    g = spl_game(seed=4, half_seconds=20, halves=1, ready_seconds=3, world_model="simple", behaviour="soccer")
+    truth = g.truth
+    # one truth sample per camera frame of the game
+    assert abs(len(truth.t) - g.sim_seconds * 30) <= 2
+    assert truth.robots() == [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
+    # the ball starts on the centre spot and the kick-off moves it
+    assert abs(truth.ball_x(before=1.0).values[0]) < 1.0
+    assert truth.ball_speed(after=3.5).max() > 100.0
+    # the simple filter on oracle percepts knows where the robot is, not exactly
+    err = g.beliefs("blue-3").pose_error()
+    assert len(err) > 300 and 0.0 < err.median() < 250.0
+    assert g.beliefs("red-4").ball_error().median() < 300.0
+    roles = {r for _, r in g.beliefs("blue-4").roles()}
+    assert roles and roles <= {"keeper", "chaser", "supporter", "defender", "striker"}
+    with pytest.raises(KeyError, match="no robot 'blue-9'"):
+        g.beliefs("blue-9")

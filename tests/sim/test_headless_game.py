@@ -80,3 +80,12 @@ def test_spl_sim_json_prints_one_summary(tmp_path):
                         "--ready-seconds", "2", "--json"], capture_output=True, text=True, check=True)
     s = json.loads(p.stdout)
     assert MATCH_KEYS <= set(s) and s["seed"] == 3
+
+
+def test_a_trace_file_that_cannot_be_written_is_named_before_the_game(capsys, tmp_path):
+    from tools.sim import cli
+
+    assert cli.command(["--trace", str(tmp_path / "game.txt"), "--half-seconds", "1"]) != 0
+    assert "trace file must end in .npz" in capsys.readouterr().err
+    assert cli.command(["--trace", str(tmp_path / "missing" / "game.npz"), "--half-seconds", "1"]) != 0
+    assert "no folder" in capsys.readouterr().err

@@ -49,6 +49,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--to", dest="t_to", type=float, default=None, metavar="S", help="last simulated second drawn (default: --from + 20)")
     p.add_argument("--every", type=int, default=1, metavar="N", help="draw every Nth camera frame (default: all)")
     p.add_argument("--timing", action="store_true", help="add where the CPU time went (per module, team messages, world) to the summary")
+    p.add_argument("--trace", default=None, metavar="FILE.npz",
+                   help="keep the truth and every robot's beliefs, role and kicks at each camera frame (tools/sim/trace.py)")
     p.add_argument("--json", action="store_true", help="print only one JSON summary object on stdout")
     return p
 
@@ -107,6 +109,21 @@ def command(argv: list[str]) -> int:
         except PictureError as exc:
             return fail("spl sim", str(exc))
         game.on_frame = drawer
+    tracer = None
+    if args.trace:
+        from tools.sim.trace import GameTrace, TraceError
+
+        try:
+            tracer = GameTrace(args.trace)
+        except TraceError as exc:
+            return fail("spl sim", str(exc))
+        if drawer is not None:
+            def both(g, draw=drawer, keep=tracer):
+                keep(g)
+                draw(g)
+            game.on_frame = both
+        else:
+            game.on_frame = tracer
     timing = None
     if args.timing:
         from tools.sim.timing import Timing
@@ -119,6 +136,11 @@ def command(argv: list[str]) -> int:
             drawer.close()
     if drawer is not None:
         summary["pictures"] = drawer.report()
+    if tracer is not None:
+        try:
+            summary["trace"] = tracer.save()
+        except TraceError as exc:
+            return fail("spl sim", str(exc))
     if timing is not None:
         summary["timing"] = timing.report(summary["cpu_seconds"], summary["sim_seconds"])
     if args.json:
