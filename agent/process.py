@@ -156,6 +156,7 @@ def command(argv: list[str]) -> int:
         if vision is not None:
             # the colour table this robot sees with, in its own log
             recorder.attach(COLOUR_TABLE_ATTACHMENT, vision.pipeline.table.to_bytes(), "application/x-npy")
+            recorder.add_metadata("colortable", {"path": str(vision.params.colortable), "sha256": vision.pipeline.table.sha256})
         session = open_session(Endpoints(listen=args.listen, connect=args.connect))
         team = None
         if args.team_policy != "off":
