@@ -10,7 +10,7 @@ import json
 
 from logs.reader import LogError, read_records
 from spl.cliutil import ArgumentParser, fail
-from spl.records import to_dict_generic
+from spl.records import to_dict
 
 
 def describe(ev) -> str:
@@ -45,7 +45,7 @@ def command(argv: list[str]) -> int:
         if args.kind and ev.kind not in args.kind:
             continue
         if args.json:
-            print(json.dumps({"log_time": round(t, 3), **to_dict_generic(ev)}))
+            print(json.dumps({"log_time": round(t, 3), **to_dict(ev)}))
         else:
             print(f"{t:8.2f}s  {describe(ev)}")
     return 0

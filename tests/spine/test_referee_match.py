@@ -70,6 +70,16 @@ def test_a_match_with_penalties_called_applied_and_counted(tmp_path):
     assert back and not back[0][1].penalized and abs(abs(back[0][1].y) - 2000.0) < 60.0 and back[0][1].x < 0.0
     walked = max(abs(r.x - back[0][1].x) + abs(r.y - back[0][1].y) for _, r in back)
     assert walked > 30.0  # released: it walks again
+    # spl referee-log lists the same decisions: the call with its evidence, the removal, the return
+    log = spl("referee-log", s["logs"]["field"])
+    assert log.returncode == 0, log.stderr
+    lines = log.stdout.splitlines()
+    assert any("blue-2 illegal_defender" in ln and "own penalty area" in ln for ln in lines)
+    assert any("blue-2 carried off (illegal_defender)" in ln for ln in lines)
+    assert any("blue-2 back in at" in ln for ln in lines)
+    as_json = [json.loads(ln) for ln in spl("referee-log", s["logs"]["field"], "--json", "--kind", "penalty").stdout.splitlines()]
+    assert as_json and all(e["kind"] == "penalty" for e in as_json)
+    assert any(e["team"] == "blue" and e["player"] == 2 and e["penalty"] == "illegal_defender" for e in as_json)
 
 
 def test_a_match_follows_an_external_gamecontroller(tmp_path):
