@@ -50,3 +50,12 @@ def test_a_process_that_dies_before_kickoff_is_named(tmp_path):
 
     runs = list(tmp_path.glob("*/field.mcap"))
     assert runs and summarize(str(runs[0]))["finished"]
+
+
+def test_every_command_of_spl_loads_and_explains_itself():
+    from tools.cli import COMMANDS
+
+    for name in COMMANDS:
+        r = spl(name, "--help")
+        assert r.returncode == 0, f"spl {name} --help: {r.stderr.strip().splitlines()[-1:]}"
+        assert name in r.stdout, f"spl {name} --help does not name itself"
