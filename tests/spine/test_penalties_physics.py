@@ -1,10 +1,12 @@
-"""The penalty rules on the PyBullet field: scripted robots commit a foul, or nearly do."""
+"""The penalty rules on the PyBullet field and in the headless simulator's light world (the same
+referee code on both): scripted robots commit a foul, or nearly do."""
 
 import math
 
 import numpy as np
 import pytest
 
+from field_server.light_world import LightWorld
 from field_server.referee import PenaltyReferee
 from field_server.world import FieldWorld, WalkNoise
 
@@ -13,9 +15,9 @@ EVERY = 5
 """ticks between observations, as in the field server"""
 
 
-@pytest.fixture
-def world():
-    w = FieldWorld(np.random.default_rng(0))
+@pytest.fixture(params=["pybullet", "light"])
+def world(request):
+    w = FieldWorld(np.random.default_rng(0)) if request.param == "pybullet" else LightWorld(np.random.default_rng(0))
     yield w
     w.close()
 
@@ -90,3 +92,15 @@ def test_standing_still_near_the_ball(world, ball_x, called):
     assert [(c.penalty, c.player) for c in calls] == ([("inactive_player", 3)] if called else [])
     if called:
         assert calls[0].sim_time == pytest.approx(15.0, abs=0.1)
+
+
+@pytest.mark.parametrize("walk_seconds, called", [(6.0, True), (2.0, False)])
+def test_walking_with_the_ball_against_the_body(world, walk_seconds, called):
+    world.add_robot("blue", 3, -1000.0, 0.0, 0.0, exact())
+
+    def commands(t):
+        return {"blue-3": (120.0 if t * 0.01 < walk_seconds else 0.0, 0.0, 0.0)}
+    calls = play(world, 700, commands, ball=(-850.0, 0.0))
+    assert [(c.penalty, c.player) for c in calls] == ([("ball_holding", 3)] if called else [])
+    if called:
+        assert calls[0].sim_time == pytest.approx(3.3, abs=0.3) and "against it" in calls[0].evidence
