@@ -1,7 +1,24 @@
-"""MCAP recording of typed records: one channel per topic, a JSON Schema per record type.
+"""MCAP recording: typed records as protobuf channels, Foxglove messages, attachments.
 
-Log time is simulated time (ns). Chunks are small so that a killed process loses little; `close()`
-writes the summary and is called on normal exit, on Ctrl-C and on SIGTERM (see `install_shutdown`).
+One `Recorder` writes one file with the Foxglove SDK's MCAP writer (zstd chunks, chunk CRCs,
+summary with chunk, attachment and metadata indexes). Every topic is prefixed with the
+recorder's `prefix` (`/blue/1`, `/field`, `/gc`), so the files of one match open together in
+Foxglove without their channels merging. Callers name topics relative to the prefix
+(`write("RobotPose", pose, t)` writes `/blue/1/RobotPose`; a leading slash is ignored).
+
+* `write(name, record, t)`: a typed record (`spl.records`) in protobuf (`logs.codec`), schema
+  `spl.<RecordName>`; with `changes_only=True` a record equal to the last one on its topic is
+  not written again (readers hold the last value).
+* `write_message(name, message, t)`: a Foxglove message (`foxglove.messages.SceneUpdate`, `Log`,
+  `CompressedImage`, ...) with the SDK's own schema, so Foxglove's 3D, Image and Log panels show it.
+* `attach(name, media_type, data)`, `add_metadata(name, dict)`.
+
+Log time is simulated time (ns). `close()` finishes the file (summary and indexes) and is
+called on normal exit, on Ctrl-C and on SIGTERM (see `install_shutdown`); a killed writer
+leaves the chunks it had written, which `logs.reader` reads back with a warning.
+
+A `tap` (a callable) sees every message of the topics it selects as it is written: the live
+view forwards them over the bus.
 """
 
 from __future__ import annotations
@@ -9,74 +26,137 @@ from __future__ import annotations
 import os
 import signal
 import threading
-from typing import Any
+import time
+from dataclasses import dataclass
+from typing import Any, Callable
 
-from mcap.writer import CompressionType, Writer
+import foxglove
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
-from spl.records import encode, json_schema
+from logs import codec
 
-CHUNK_SIZE = 64 * 1024
-"""bytes: small chunks, so a killed writer loses at most about this much."""
+CHUNK_SIZE = 256 * 1024
+"""bytes of messages per chunk (before compression): about a second of a robot's log, so a
+killed writer loses about that much, while zstd still sees enough to compress well."""
+
+
+@dataclass(frozen=True)
+class TapMessage:
+    """One message as written, for a tap: topic, schema name and encoding, log time, bytes."""
+
+    topic: str
+    schema: str
+    encoding: str
+    log_time: int
+    data: bytes
+
+
+Tap = Callable[[TapMessage], None]
+
+
+def _ns(sim_time: float) -> int:
+    return max(0, int(round(sim_time * 1e9)))
 
 
 class Recorder:
-    """Writes records to one MCAP file."""
+    """Writes one MCAP file; topics are `prefix + "/" + name`."""
 
-    def __init__(self, path: str, metadata: dict[str, str] | None = None, profile: str = "spl") -> None:
+    def __init__(self, path: str, metadata: dict[str, Any] | None = None, prefix: str = "",
+                 chunk_size: int = CHUNK_SIZE, tap: Tap | None = None, tap_topics: Callable[[str], bool] | None = None) -> None:
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         self.path = path
-        self._fh = open(path, "wb")
-        self._writer = Writer(self._fh, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
-        self._writer.start(profile=profile, library="spl-stack")
-        self._schemas: dict[type, int] = {}
-        self._channels: dict[str, int] = {}
-        self._seq: dict[str, int] = {}
+        self.prefix = "/" + prefix.strip("/") if prefix.strip("/") else ""
+        self._context = foxglove.Context()
+        options = MCAPWriteOptions(compression=MCAPCompression.Zstd, chunk_size=chunk_size, compression_threads=0, profile="")
+        self._writer = foxglove.open_mcap(path, allow_overwrite=True, context=self._context, writer_options=options)
+        self._channels: dict[str, foxglove.Channel] = {}
+        self._last: dict[str, bytes] = {}
         self._lock = threading.Lock()
+        self._tap = tap
+        self._tap_topics = tap_topics
+        self._tapped: dict[str, bool] = {}
         self.closed = False
         self.messages = 0
+        self.attachments: list[str] = []
+        self._writer.write_metadata("spl", {"prefix": self.prefix})
         if metadata:
-            self._writer.add_metadata("match", {k: str(v) for k, v in metadata.items()})
+            self.add_metadata("match", metadata)
 
-    def channel(self, topic: str, record_type: type) -> int:
-        cid = self._channels.get(topic)
-        if cid is None:
-            sid = self._schemas.get(record_type)
-            if sid is None:
-                sid = self._writer.register_schema(record_type.__name__, "jsonschema", json_schema(record_type).encode())
-                self._schemas[record_type] = sid
-            cid = self._writer.register_channel(topic, "json", sid)
-            self._channels[topic] = cid
-            self._seq[topic] = 0
-        return cid
+    def topic(self, name: str) -> str:
+        """The full topic of a name relative to the prefix."""
+        return f"{self.prefix}/{name.lstrip('/')}"
 
-    def write(self, topic: str, obj: Any, sim_time: float) -> None:
-        """Write a record on `topic` at simulated time `sim_time` (s)."""
-        self.write_raw(topic, type(obj), encode(obj), sim_time)
+    def _channel(self, topic: str, schema: str, encoding: str, data: Callable[[], bytes]) -> foxglove.Channel:
+        ch = self._channels.get(topic)
+        if ch is None:
+            ch = foxglove.Channel(topic, schema=foxglove.Schema(name=schema, encoding=encoding, data=data()),
+                                  message_encoding="protobuf", context=self._context)
+            self._channels[topic] = ch
+        return ch
 
-    def write_raw(self, topic: str, record_type: type, data: bytes, sim_time: float) -> None:
+    def _log(self, topic: str, channel: foxglove.Channel, data: bytes, sim_time: float) -> None:
+        t = _ns(sim_time)
+        channel.log(data, log_time=t)
+        self.messages += 1
+        if self._tap is not None:
+            wanted = self._tapped.get(topic)
+            if wanted is None:
+                wanted = self._tapped[topic] = self._tap_topics is None or self._tap_topics(topic)
+            if wanted:
+                sch = channel.schema()
+                self._tap(TapMessage(topic, sch.name if sch else "", sch.encoding if sch else "", t, data))
+
+    def write(self, name: str, record: Any, sim_time: float, changes_only: bool = False) -> bool:
+        """Write a typed record at simulated time `sim_time` (s); False when skipped (closed, or
+        `changes_only` and equal to the last record on this topic)."""
+        data = codec.encode(record)
+        topic = self.topic(name)
+        with self._lock:
+            if self.closed:
+                return False
+            if changes_only and self._last.get(topic) == data:
+                return False
+            self._last[topic] = data
+            cls = type(record)
+            ch = self._channel(topic, codec.full_name(cls), "protobuf", lambda: codec.schema(cls))
+            self._log(topic, ch, data, sim_time)
+        return True
+
+    def write_message(self, name: str, message: Any, sim_time: float) -> None:
+        """Write a Foxglove message (`foxglove.messages.*`) with the SDK's schema for its type."""
+        data = message.encode()
+        topic = self.topic(name)
         with self._lock:
             if self.closed:
                 return
-            cid = self.channel(topic, record_type)
-            t = int(round(sim_time * 1e9))
-            self._seq[topic] += 1
-            self._writer.add_message(cid, log_time=t, data=data, publish_time=t, sequence=self._seq[topic])
-            self.messages += 1
+            cls = type(message)
+            ch = self._channels.get(topic)
+            if ch is None:
+                s = cls.get_schema()
+                ch = self._channel(topic, s.name, s.encoding, lambda: s.data)
+            self._log(topic, ch, data, sim_time)
+
+    def attach(self, name: str, media_type: str, data: bytes, sim_time: float = 0.0) -> None:
+        """An attachment (a configuration file, a table): stored whole, listed in the summary."""
+        with self._lock:
+            if self.closed:
+                return
+            self._writer.attach(log_time=_ns(sim_time), create_time=time.time_ns(), name=name, media_type=media_type, data=bytes(data))
+            self.attachments.append(name)
 
     def add_metadata(self, name: str, data: dict[str, Any]) -> None:
         with self._lock:
             if not self.closed:
-                self._writer.add_metadata(name, {k: str(v) for k, v in data.items()})
+                self._writer.write_metadata(name, {str(k): str(v) for k, v in data.items()})
 
     def close(self) -> None:
         with self._lock:
             if self.closed:
                 return
             self.closed = True
-            try:
-                self._writer.finish()
-            finally:
-                self._fh.close()
+            for ch in self._channels.values():
+                ch.close()
+            self._writer.close()
 
 
 class Shutdown(Exception):

@@ -113,7 +113,7 @@ def replay(path: str, source: str = "percepts", overrides: dict | None = None, o
                     finish_tick()
                 pending = True
             if name == "MotionCommand":
-                recorded_cmd = m.json()
+                recorded_cmd = to_dict(m.record())
                 continue
             if name in input_names and name != "RobotIdentity":
                 try:

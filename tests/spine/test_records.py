@@ -296,5 +296,6 @@ def test_a_log_with_non_finite_floats_reads_back(tmp_path):
     rec.close()
     (t1, first), (t2, second) = read_records(path, "/SensorReadings")
     assert (t1, t2) == (0.01, 0.02)
-    assert math.isnan(first.odometry_x) and first.joint_angles[0] == 1.0 and math.isnan(first.joint_angles[1])
+    # the log's protobuf keeps every double as it was: NaN stays NaN, infinity stays infinity
+    assert math.isnan(first.odometry_x) and first.joint_angles == [1.0, math.inf]
     assert second == SensorReadings(odometry_x=2.0)

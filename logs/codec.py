@@ -1,0 +1,145 @@
+"""Protocol Buffers for typed records: the binary encoding of the project's log channels.
+
+A record type (`spl.records`) maps onto one protobuf message in package `spl`: floats are
+`double`, integers `sint64`, flags `bool`, text and string enums `string`, integer enums
+`sint64`, byte strings `bytes`, lists `repeated` (numbers packed) and nested records nested
+messages, numbered in declaration order. `schema(cls)` gives the binary `FileDescriptorSet`
+that MCAP stores with the channel (schema encoding `protobuf`), so Foxglove and any protobuf
+reader can decode and plot every field; `encode` and `decode` are exact (every double, NaN and
+infinities included).
+
+Why protobuf: it is the binary encoding Foxglove decodes natively (plots, raw messages) and the
+one its own schemas use; MessagePack, the bus encoding, has no schema a viewer understands.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Any, Callable
+
+import msgspec
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+from spl.records import RecordError
+
+PACKAGE = "spl"
+
+_F = descriptor_pb2.FieldDescriptorProto
+
+
+def _unwrap(info: Any) -> Any:
+    while isinstance(info, msgspec.inspect.Metadata):
+        info = info.type
+    return info
+
+
+def _scalar(info: Any, where: str) -> tuple[int, str]:
+    """(protobuf field type, message name or "") of one non-list field type."""
+    info = _unwrap(info)
+    if isinstance(info, msgspec.inspect.FloatType):
+        return _F.TYPE_DOUBLE, ""
+    if isinstance(info, msgspec.inspect.BoolType):
+        return _F.TYPE_BOOL, ""
+    if isinstance(info, msgspec.inspect.IntType):
+        return _F.TYPE_SINT64, ""
+    if isinstance(info, msgspec.inspect.StrType):
+        return _F.TYPE_STRING, ""
+    if isinstance(info, msgspec.inspect.BytesType):
+        return _F.TYPE_BYTES, ""
+    if isinstance(info, msgspec.inspect.EnumType):
+        return (_F.TYPE_STRING if issubclass(info.cls, str) else _F.TYPE_SINT64), ""
+    if isinstance(info, msgspec.inspect.StructType):
+        return _F.TYPE_MESSAGE, info.cls.__name__
+    raise TypeError(f"{where}: no protobuf mapping for {info!r}")
+
+
+def _collect(cls: type, out: dict[str, descriptor_pb2.DescriptorProto]) -> None:
+    """Add the message of `cls` and of every record nested in it to `out` (by name)."""
+    name = cls.__name__
+    if name in out:
+        return
+    msg = descriptor_pb2.DescriptorProto(name=name)
+    out[name] = msg
+    info = msgspec.inspect.type_info(cls)
+    for number, f in enumerate(info.fields, start=1):
+        t = _unwrap(f.type)
+        repeated = isinstance(t, msgspec.inspect.ListType)
+        kind, nested = _scalar(t.item_type if repeated else t, f"{name}.{f.name}")
+        field = msg.field.add(name=f.encode_name, number=number, type=kind,
+                              label=_F.LABEL_REPEATED if repeated else _F.LABEL_OPTIONAL)
+        if nested:
+            field.type_name = f".{PACKAGE}.{nested}"
+            _collect(_unwrap(t.item_type if repeated else t).cls, out)
+
+
+@lru_cache(maxsize=None)
+def _file(cls: type) -> descriptor_pb2.FileDescriptorProto:
+    messages: dict[str, descriptor_pb2.DescriptorProto] = {}
+    _collect(cls, messages)
+    fd = descriptor_pb2.FileDescriptorProto(name=f"{PACKAGE}/{cls.__name__}.proto", package=PACKAGE, syntax="proto3")
+    fd.message_type.extend(messages.values())
+    return fd
+
+
+def full_name(cls: type) -> str:
+    """The protobuf name of a record type, the MCAP schema name of its channels (`spl.RobotPose`)."""
+    return f"{PACKAGE}.{cls.__name__}"
+
+
+@lru_cache(maxsize=None)
+def schema(cls: type) -> bytes:
+    """The serialized `FileDescriptorSet` describing `cls` (and the records nested in it)."""
+    return descriptor_pb2.FileDescriptorSet(file=[_file(cls)]).SerializeToString()
+
+
+@lru_cache(maxsize=None)
+def _message_class(cls: type) -> type:
+    pool = descriptor_pool.DescriptorPool()
+    pool.Add(_file(cls))
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(full_name(cls)))
+
+
+def encode(obj: Any) -> bytes:
+    """The protobuf bytes of a record."""
+    plain = msgspec.to_builtins(obj, builtin_types=(bytes,))
+    try:
+        return _message_class(type(obj))(**plain).SerializeToString()
+    except (TypeError, ValueError) as exc:
+        raise RecordError(f"{type(obj).__name__}: cannot encode ({exc})") from None
+
+
+@lru_cache(maxsize=None)
+def _reader(cls: type) -> Callable[[Any], dict]:
+    """A function turning a protobuf message of `cls` into the plain data of the record."""
+    info = msgspec.inspect.type_info(cls)
+    steps: list[tuple[str, Callable[[Any], Any] | None, bool]] = []
+    for f in info.fields:
+        t = _unwrap(f.type)
+        repeated = isinstance(t, msgspec.inspect.ListType)
+        item = _unwrap(t.item_type) if repeated else t
+        sub = _reader(item.cls) if isinstance(item, msgspec.inspect.StructType) else None
+        steps.append((f.encode_name, sub, repeated))
+
+    def read(m: Any) -> dict:
+        out = {}
+        for name, sub, repeated in steps:
+            v = getattr(m, name)
+            if repeated:
+                out[name] = [sub(x) for x in v] if sub else list(v)
+            else:
+                out[name] = sub(v) if sub else v
+        return out
+
+    return read
+
+
+def decode(cls: type, data: bytes | memoryview) -> Any:
+    """Parse protobuf bytes of `cls`; malformed bytes or values outside an enum raise `RecordError`."""
+    try:
+        m = _message_class(cls).FromString(bytes(data))
+        return msgspec.convert(_reader(cls)(m), cls)
+    except RecordError:
+        raise
+    except Exception as exc:  # protobuf's DecodeError, msgspec's ValidationError, ...
+        raise RecordError(f"{cls.__name__}: {exc or type(exc).__name__}") from None
+
