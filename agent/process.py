@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import io
 import json
 import math
 import os
@@ -13,6 +15,7 @@ from agent.config import MOTION_PROVIDERS, PERCEPTION_PROVIDERS, WORLD_MODEL_PRO
 from agent.framework.scheduler import SchedulerError
 import numpy as np
 
+from agent.interfaces.log_view import AgentLog, LogPolicy
 from agent.interfaces.simulated_camera import SimulatedCamera
 from agent.interfaces.simulator import SimulatorInterface, SimulatorLink
 from agent.memory.blocks import RobotIdentity
@@ -20,7 +23,7 @@ from agent.runtime import AgentRuntime
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, Keys, check_endpoint, check_match_id, open_session
-from spl.cliutil import ArgumentParser, fail
+from spl.cliutil import ArgumentParser, fail, non_negative_int
 from teamcomm.budget import make_policy
 from teamcomm.channel import TeamChannel
 from teamcomm.netem import add_radio_arguments, radio_config_from_args
@@ -48,12 +51,48 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--teammates", default="1,2,3,4", help="players of this team taking part (team messages)")
     p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
                    help="team messages: fixed 5 Hz rate, the SPL message budget, or no team communication")
-    p.add_argument("--log-images", type=int, default=30, metavar="N", help="log every Nth camera image (0: none; 1: all, for replay)")
+    add_log_arguments(p)
     p.add_argument("--log-name", default="", help="name of this agent's log file (default <team>-<player>)")
     p.add_argument("--param", action="append", default=[], metavar="MODULE.NAME=VALUE",
                    help="override a module parameter, e.g. OraclePerception.robot_rate=0 (repeatable)")
     add_radio_arguments(p)
     return p
+
+
+def positive_int(text: str) -> int:
+    n = non_negative_int(text)
+    if n == 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return n
+
+
+def add_log_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of what a robot logs (`agent.interfaces.log_view.LogPolicy`); `spl match` passes them on."""
+    d = LogPolicy()
+    p.add_argument("--log-images", type=non_negative_int, default=d.images_every, metavar="N",
+                   help=f"log every Nth camera image as JPEG (0: none; default {d.images_every})")
+    p.add_argument("--log-raw-images", action="store_true", help="also log the raw YUYV images (for spl replay --from images, with --log-images 1)")
+    p.add_argument("--jpeg-quality", type=non_negative_int, default=d.jpeg_quality, metavar="Q", help=f"JPEG quality 0..100 (default {d.jpeg_quality})")
+    p.add_argument("--log-motion-every", type=positive_int, default=d.motion_every, metavar="TICKS",
+                   help=f"ticks between full sensor readings and motion commands (default {d.motion_every}; 1: all)")
+    p.add_argument("--log-beliefs-every", type=positive_int, default=d.beliefs_every, metavar="FRAMES",
+                   help=f"camera frames between the filters' full state (default {d.beliefs_every}; 1: all)")
+    p.add_argument("--log-scene-every", type=non_negative_int, default=d.scene_every, metavar="FRAMES",
+                   help=f"camera frames between belief scenes (0: none; default {d.scene_every})")
+
+
+def log_policy_from_args(args: argparse.Namespace) -> LogPolicy:
+    if args.jpeg_quality > 100:
+        raise ValueError(f"--jpeg-quality must be 0..100, got {args.jpeg_quality}")
+    return LogPolicy(images_every=args.log_images, raw_images=args.log_raw_images, jpeg_quality=args.jpeg_quality,
+                     motion_every=args.log_motion_every, beliefs_every=args.log_beliefs_every, scene_every=args.log_scene_every)
+
+
+def log_policy_argv(args: argparse.Namespace) -> list[str]:
+    """The log options to hand on to an agent process."""
+    out = ["--log-images", str(args.log_images), "--jpeg-quality", str(args.jpeg_quality), "--log-motion-every", str(args.log_motion_every),
+           "--log-beliefs-every", str(args.log_beliefs_every), "--log-scene-every", str(args.log_scene_every)]
+    return out + (["--log-raw-images"] if args.log_raw_images else [])
 
 
 def parse_params(specs: list[str]) -> dict[str, dict]:
@@ -70,6 +109,26 @@ def parse_params(specs: list[str]) -> dict[str, dict]:
             v = value
         out.setdefault(module, {})[name] = v
     return out
+
+
+def effective_parameters(runtime: AgentRuntime) -> dict[str, dict]:
+    """Every module's parameters as it runs them (defaults with the overrides applied)."""
+    return {m.name(): dict(m.params) for m in runtime.scheduler.modules}
+
+
+def attach_configuration(recorder: Recorder, args: argparse.Namespace, runtime: AgentRuntime, policy: LogPolicy) -> None:
+    """The robot's configuration, its modules' effective parameters and its colour table, as attachments."""
+    config = {"team": args.team, "player": args.player, "seed": args.seed, "mode": args.mode, "perception": args.perception,
+              "world_model": args.world_model, "motion": args.motion, "team_policy": args.team_policy, "teammates": args.teammates,
+              "modules": runtime.module_names(), "parameter_overrides": parse_params(args.param), "log_policy": dataclasses.asdict(policy)}
+    recorder.attach("configuration.json", "application/json", json.dumps(config, indent=1, default=str).encode())
+    params = effective_parameters(runtime)
+    recorder.attach("parameters.json", "application/json", json.dumps(params, indent=1, sort_keys=True, default=str).encode())
+    table = params.get("VisionPerception", {}).get("colortable")
+    if table:
+        buf = io.BytesIO()
+        np.savez_compressed(buf, vuy=np.load(table, allow_pickle=False))
+        recorder.attach("colortable.npz", "application/x-npz", buf.getvalue())
 
 
 def command(argv: list[str]) -> int:
@@ -104,6 +163,10 @@ def command(argv: list[str]) -> int:
         radio = radio_config_from_args(args, seed=args.seed)
     except (ValueError, OSError) as exc:
         return fail(f"spl agent {name}", f"bad radio settings: {exc}")
+    try:
+        policy = log_policy_from_args(args)
+    except ValueError as exc:
+        return fail(f"spl agent {name}", str(exc))
     install_shutdown()
     recorder = None
     session = None
@@ -115,7 +178,7 @@ def command(argv: list[str]) -> int:
     team_summary = None
     try:
         log_name = args.log_name or name
-        recorder = Recorder(os.path.join(out_dir, f"{log_name}.mcap"), metadata={
+        recorder = Recorder(os.path.join(out_dir, f"{log_name}.mcap"), prefix=f"/{args.team}/{args.player}", metadata={
             "match_id": args.match_id, "seed": args.seed, "team": args.team, "player": args.player,
             "perception": args.perception, "world_model": args.world_model, "motion": args.motion, "mode": args.mode,
             "software_version": __version__,
@@ -133,7 +196,8 @@ def command(argv: list[str]) -> int:
             config.parameters.setdefault("CameraMatrixProvider", {}).update(
                 calibration_roll=c.roll + residual[0], calibration_pitch=c.pitch + residual[1], calibration_yaw=c.yaw + residual[2])
         try:
-            runtime = AgentRuntime(identity, config, args.seed, recorder)
+            agent_log = AgentLog(recorder, identity, policy)
+            runtime = AgentRuntime(identity, config, args.seed, agent_log)
         except (SchedulerError, ValueError) as exc:
             return fail("spl agent", f"cannot build the module graph: {exc}")
         unknown = sorted(set(params) - set(runtime.module_names()))
@@ -142,14 +206,14 @@ def command(argv: list[str]) -> int:
         recorder.add_metadata("modules", {"order": ",".join(runtime.module_names())})
         if params:
             recorder.add_metadata("parameters", {"overrides": json.dumps(params, sort_keys=True)})
+        attach_configuration(recorder, args, runtime, policy)
         session = open_session(Endpoints(listen=args.listen, connect=args.connect))
         team = None
         if args.team_policy != "off":
             team = TeamChannel(session, args.match_id, args.team, args.player, radio=radio, policy=make_policy(args.team_policy),
                                teammates=teammates)
         link = SimulatorLink(session, Keys(args.match_id), identity, runtime.needs_truth or camera is not None, args.frame_timeout)
-        interface = SimulatorInterface(runtime, link, args.mode, args.frame_timeout, camera=camera, team=team, recorder=recorder,
-                                       image_log_period=args.log_images)
+        interface = SimulatorInterface(runtime, link, args.mode, args.frame_timeout, camera=camera, team=team, recorder=agent_log)
         while interface.run_tick():
             if crash_tick >= 0 and interface.last_tick >= crash_tick:
                 recorder.close()  # the log so far stays readable; the process then dies abruptly

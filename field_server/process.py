@@ -6,11 +6,16 @@ import argparse
 import os
 import sys
 
+import dataclasses
+import json
+
+from field_server.log_view import FieldLog
 from field_server.server import FieldServer, ParticipantMissing, ServerConfig
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, check_endpoint, check_match_id, open_session
 from spl.cliutil import ArgumentParser, fail, write_json_atomic
+from spl.field import SPL_2011
 
 ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
 
@@ -46,15 +51,18 @@ def command(argv: list[str]) -> int:
     install_shutdown()
     config = ServerConfig(match_id=args.match_id, seed=args.seed, mode=args.mode, agents=agents,
                           start_timeout=args.start_timeout, command_timeout=args.command_timeout, out_dir=out_dir)
-    recorder = Recorder(os.path.join(out_dir, "field.mcap"), metadata={
+    recorder = Recorder(os.path.join(out_dir, "field.mcap"), prefix="/field", metadata={
         "match_id": args.match_id, "seed": args.seed, "mode": args.mode, "agents": ",".join(agents), "software_version": __version__})
+    recorder.attach("configuration.json", "application/json", json.dumps(dataclasses.asdict(config), indent=1).encode())
+    recorder.attach("field.json", "application/json", json.dumps(dataclasses.asdict(SPL_2011), indent=1).encode())
+    field_log = FieldLog(recorder, SPL_2011)
     server = None
     session = None
     status = "finished"
     error = ""
     try:
         session = open_session(Endpoints(listen=args.listen, connect=args.connect))
-        server = FieldServer(session, config, recorder)
+        server = FieldServer(session, config, field_log)
         server.run()
     except (KeyboardInterrupt, Shutdown):
         status = "interrupted"

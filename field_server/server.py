@@ -1,7 +1,8 @@
 """The field server: owns simulated time, runs the physics and the automatic referee.
 
 Per tick (10 ms), see `spl.protocol` for the exchange. The server logs the ground truth, the
-referee's events, the placements and the game states it received to `field.mcap`, and writes
+referee's events, the placements and the game states it received to `field.mcap` (with the
+Foxglove views of them, see `field_server.log_view`), and writes
 `field.summary.json` at the end (goals, ticks, ball trajectory hash, agents).
 """
 
@@ -21,7 +22,7 @@ from spl.rules import attack_sign, initial_position, ready_position
 from spl.messages import GameState
 from field_server.referee import AutoReferee
 from field_server.world import TICK_SECONDS, FieldWorld, WalkNoise
-from logs.recorder import Recorder
+from field_server.log_view import FieldLog
 from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, Keys, Waker, agent_role, undeclare_all
 from spl.protocol import ClockFrame, CommandFrame, ControllerReply, MatchStatus, PlacementCommand, RefereeEvent, SensorFrame, TruthFrame
 from spl.records import RecordError, pack, unpack
@@ -69,7 +70,7 @@ class ParticipantMissing(RuntimeError):
 
 
 class FieldServer:
-    def __init__(self, session: zenoh.Session, config: ServerConfig, recorder: Recorder) -> None:
+    def __init__(self, session: zenoh.Session, config: ServerConfig, recorder: FieldLog) -> None:
         self.session = session
         self.config = config
         self.keys = Keys(config.match_id)

@@ -2,12 +2,15 @@
 
 It follows simulated time: each clock frame from the field server advances the state machine,
 which publishes the game state on change and every 0.5 s of simulated time (2 Hz), and answers
-with the placements to carry out. Everything it publishes is logged to `gamecontroller.mcap`.
+with the placements to carry out. Everything it publishes is logged to `gamecontroller.mcap`
+(topics `/gc/game_state`, `/gc/referee`, `/gc/placements`; the match rules attached).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import os
 import queue
 import sys
@@ -109,8 +112,9 @@ def command(argv: list[str]) -> int:
     out_dir = os.path.join(args.out, args.match_id) if os.path.basename(os.path.normpath(args.out)) != args.match_id else args.out
     os.makedirs(out_dir, exist_ok=True)
     install_shutdown()
-    recorder = Recorder(os.path.join(out_dir, "gamecontroller.mcap"), metadata={
+    recorder = Recorder(os.path.join(out_dir, "gamecontroller.mcap"), prefix="/gc", metadata={
         "match_id": args.match_id, "half_seconds": args.half_seconds, "halves": args.halves, "software_version": __version__})
+    recorder.attach("rules.json", "application/json", json.dumps(dataclasses.asdict(rules), indent=1).encode())
     node = None
     session = None
     status = "finished"

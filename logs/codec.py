@@ -99,10 +99,17 @@ def _message_class(cls: type) -> type:
     return message_factory.GetMessageClass(pool.FindMessageTypeByName(full_name(cls)))
 
 
+def _numpy_scalar(obj: Any) -> Any:
+    """A numpy float or integer stored in a field encodes as its Python value."""
+    if type(obj).__module__ == "numpy" and getattr(obj, "ndim", None) == 0:
+        return obj.item()
+    raise TypeError(f"a record field holds a {type(obj).__name__}, which has no encoding")
+
+
 def encode(obj: Any) -> bytes:
     """The protobuf bytes of a record."""
-    plain = msgspec.to_builtins(obj, builtin_types=(bytes,))
     try:
+        plain = msgspec.to_builtins(obj, builtin_types=(bytes,), enc_hook=_numpy_scalar)
         return _message_class(type(obj))(**plain).SerializeToString()
     except (TypeError, ValueError) as exc:
         raise RecordError(f"{type(obj).__name__}: cannot encode ({exc})") from None

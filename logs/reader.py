@@ -21,6 +21,7 @@ A full topic (`/blue/1/RobotPose`) works too.
 
 from __future__ import annotations
 
+import bisect
 import io
 import mmap
 import os
@@ -101,7 +102,8 @@ class ChannelInfo:
     message_bytes: int = 0
     """bytes of message data (before compression)."""
     stored_bytes: float = 0.0
-    """the channel's share of the file: each chunk's compressed size split by message bytes."""
+    """the channel's share of the file: each chunk's compressed size split by message bytes, and
+    its message index entries (16 bytes a message)."""
 
 
 _warned: set[tuple[str, str]] = set()
@@ -367,6 +369,7 @@ class LogFile:
         n = len(inner)
         at = 0
         sizes: dict[str, int] = {}
+        counts: dict[str, int] = {}
         found: list[LogMessage] = []
         count = 0
         t = None
@@ -391,6 +394,7 @@ class LogFile:
                     info.last = max(info.last, t)
                     info.message_bytes += length - _MESSAGE.size
                     sizes[topic] = sizes.get(topic, 0) + length - _MESSAGE.size
+                    counts[topic] = counts.get(topic, 0) + 1
                 count += 1
                 if want_messages and (wanted is None or topic in wanted):
                     sch = schemas.get(ch.schema_id) if ch is not None else None
@@ -409,7 +413,27 @@ class LogFile:
             stored = len(chunk.data)
             for topic, b in sizes.items():
                 self.channels[topic].stored_bytes += stored * b / total
+            for topic, k in counts.items():
+                self.channels[topic].stored_bytes += 16 * k + 15
         return found, count, t
+
+
+class Held:
+    """The value a channel holds at any time: its last message not after that time. Robots log
+    most blocks only when they change, so this is the block's value at every frame."""
+
+    def __init__(self, records: list[tuple[float, Any]]) -> None:
+        self.times = [t for t, _ in records]
+        self.values = [v for _, v in records]
+
+    def at(self, t: float, tolerance: float = 1e-6) -> Any:
+        """The value at time `t` (s), None before the first message."""
+        i = bisect.bisect_right(self.times, t + tolerance) - 1
+        return self.values[i] if i >= 0 else None
+
+    @property
+    def last_time(self) -> float:
+        return self.times[-1] if self.times else float("-inf")
 
 
 # ---- the functions most callers use -------------------------------------------------------------

@@ -1,7 +1,7 @@
 """How right were the robots? Agents' logged beliefs against the field server's ground truth.
 
-`spl accuracy RUN_DIR [--json]` pairs each agent's `/RobotPose`, `/BallModel` and `/BallPercept`
-with the `/truth` frames of `field.mcap` at the same simulated time and reports pose error
+`spl accuracy RUN_DIR [--json]` pairs each agent's `RobotPose`, `BallModel` and `BallPercept`
+(held between the frames where they did not change) with the `truth` frames of `field.mcap` and reports pose error
 (median and 90th percentile, mm and degrees), ball belief error, ball percept ground error, and the
 share of frames each agent saw the ball. Only frames in the playing state are counted when the
 game controller's log is there (robots are carried around by the referee otherwise), and not
@@ -17,7 +17,7 @@ import os
 import numpy as np
 
 from agent.memory import blocks as _agent_blocks  # noqa: F401 - the agent's blocks resolve by schema name
-from logs.reader import LogError, read_records
+from logs.reader import Held, LogError, read_records
 from spl.cliutil import ArgumentParser, fail
 from spl.geometry import wrap_angle
 
@@ -28,7 +28,7 @@ def _playing_intervals(run_dir: str) -> list[tuple[float, float]] | None:
     if not os.path.exists(path):
         return None
     out, start = [], None
-    for t, gs in read_records(path, "/game_state"):
+    for t, gs in read_records(path, "game_state"):
         if gs.state == "playing" and start is None:
             start = t
         elif gs.state != "playing" and start is not None:
@@ -48,7 +48,7 @@ def _stats(values: list[float]) -> dict:
 
 def agent_accuracy(run_dir: str, agent: str, settle: float = 2.0) -> dict:
     """Errors of one agent's beliefs; `settle` s after each kick-off are skipped (placements)."""
-    truth = {round(t, 3): f.truth for t, f in read_records(os.path.join(run_dir, "field.mcap"), "/truth")}
+    truth = read_records(os.path.join(run_dir, "field.mcap"), "truth")
     team, player = agent.split("-")
     player = int(player)
     log = os.path.join(run_dir, f"{agent}.mcap")
@@ -60,13 +60,13 @@ def agent_accuracy(run_dir: str, agent: str, settle: float = 2.0) -> dict:
         return any(a + settle <= t < b for a, b in playing)
 
     pos_err, ang_err, ball_err, percept_err, seen, frames = [], [], [], [], 0, 0
-    poses = read_records(log, "/RobotPose")
-    balls = dict((round(t, 3), b) for t, b in read_records(log, "/BallModel"))
-    percepts = dict((round(t, 3), b) for t, b in read_records(log, "/BallPercept"))
-    for t, pose in poses:
-        key = round(t, 3)
-        gt = truth.get(key)
-        if gt is None or not counted(t):
+    # the robot logs a block when it changes: at every truth frame its belief is the last one logged
+    poses, balls, percepts = (Held(read_records(log, b)) for b in ("RobotPose", "BallModel", "BallPercept"))
+    end = max(poses.last_time, balls.last_time, percepts.last_time)
+    for t, frame in truth:
+        gt = frame.truth
+        pose = poses.at(t)
+        if pose is None or t > end or not counted(t):
             continue
         me = next((r for r in gt.robots if r.team == team and r.player == player), None)
         if me is None or not me.active or me.fallen:
@@ -74,8 +74,8 @@ def agent_accuracy(run_dir: str, agent: str, settle: float = 2.0) -> dict:
         frames += 1
         pos_err.append(math.hypot(pose.x - me.x, pose.y - me.y))
         ang_err.append(abs(math.degrees(wrap_angle(pose.theta - me.theta))))
-        b = balls.get(key)
-        p = percepts.get(key)
+        b = balls.at(t)
+        p = percepts.at(t)
         if p is not None and p.seen:
             seen += 1
             c, s = math.cos(me.theta), math.sin(me.theta)

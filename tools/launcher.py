@@ -19,6 +19,7 @@ import sys
 import threading
 import time
 
+from agent.process import add_log_arguments, log_policy_argv, log_policy_from_args
 from spl.messages import GameState
 from logs.recorder import Shutdown, install_shutdown
 from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, Endpoints, Keys, agent_role, check_match_id, free_port, open_session, port_in_use
@@ -65,7 +66,7 @@ def parser() -> argparse.ArgumentParser:
                    help="motion provider: walk + the report's kick engine, or the basic scripted kick")
     p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
                    help="team messages at 5 Hz, under the SPL message budget, or none")
-    p.add_argument("--log-images", type=int, default=30, metavar="N", help="agents log every Nth camera image (0: none, 1: all)")
+    add_log_arguments(p)
     p.add_argument("--agent-param", action="append", default=[], metavar="ROBOT:MODULE.NAME=VALUE",
                    help="override a module parameter of one robot, e.g. blue-4:OraclePerception.robot_rate=0 (repeatable)")
     add_radio_arguments(p)
@@ -205,7 +206,7 @@ class Launcher:
             mates = ",".join(n.split("-")[1] for n in self.agents if n.startswith(team + "-"))
             argv = ["agent", *common, "--team", team, "--player", player, "--seed", str(a.seed), "--mode", a.mode,
                     "--perception", a.perception, "--world-model", a.world_model, "--motion", a.motion, "--connect", endpoint,
-                    "--teammates", mates, "--team-policy", a.team_policy, "--log-images", str(a.log_images), *radio]
+                    "--teammates", mates, "--team-policy", a.team_policy, *log_policy_argv(a), *radio]
             if name in crash:
                 argv += ["--crash-at-tick", crash[name]]
             for spec in a.agent_param:
@@ -368,8 +369,7 @@ def command(argv: list[str]) -> int:
             radio_config_from_args(args, seed=args.seed)
         except (ValueError, OSError) as exc:
             raise ValueError(f"bad radio settings: {exc}") from None
-        if args.log_images < 0:
-            raise ValueError(f"--log-images must be >= 0, got {args.log_images}")
+        log_policy_from_args(args)
         for spec in args.agent_param:
             robot, sep, item = spec.partition(":")
             if robot not in agents or not sep or "=" not in item or "." not in item.partition("=")[0]:

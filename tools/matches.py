@@ -119,7 +119,7 @@ class Truth:
     """The field server's ground truth (one sample per camera tick)."""
 
     def __init__(self, field_log: str) -> None:
-        frames = read_records(field_log, "/truth")
+        frames = read_records(field_log, "truth")
         self.t = np.array([t for t, _ in frames])
         self._frames = [f.truth for _, f in frames]
         self._ball = np.array([[g.ball_x, g.ball_y, g.ball_vx, g.ball_vy] for g in self._frames]).reshape(-1, 4)
@@ -170,17 +170,17 @@ class Beliefs:
 
     @cached_property
     def _pose(self) -> np.ndarray:
-        rows = [(t, p.x, p.y, p.theta, float(p.valid)) for t, p in read_records(self.log, "/RobotPose")]
+        rows = [(t, p.x, p.y, p.theta, float(p.valid)) for t, p in read_records(self.log, "RobotPose")]
         return np.array(rows, dtype=float).reshape(-1, 5)
 
     @cached_property
     def _ball(self) -> np.ndarray:
-        rows = [(t, b.x, b.y, b.age, float(b.valid)) for t, b in read_records(self.log, "/BallModel")]
+        rows = [(t, b.x, b.y, b.age, float(b.valid)) for t, b in read_records(self.log, "BallModel")]
         return np.array(rows, dtype=float).reshape(-1, 5)
 
     @cached_property
     def _trace(self) -> list:
-        return read_records(self.log, "/BehaviourTrace")
+        return read_records(self.log, "BehaviourTrace")
 
     def pose(self) -> dict[str, Series]:
         a = self._pose
@@ -203,15 +203,17 @@ class Beliefs:
         return [(t, tr.kick_choice, tr.kick_reason) for t, tr in self._trace if tr.kick_choice]
 
     def _aligned(self, a: np.ndarray, truth_xy) -> tuple[np.ndarray, np.ndarray]:
-        """Belief rows whose time has a truth sample (camera ticks), with that truth."""
-        index = {round(t, 3): i for i, t in enumerate(self._truth.t)}
+        """At every truth sample (camera ticks) within the log, the belief row it held then (robots
+        log a block when it changes) where it is valid, with that truth."""
         rows, true = [], []
-        for row in a:
-            i = index.get(round(float(row[0]), 3))
-            if i is not None and row[4] > 0:
+        if len(a):
+            held = np.searchsorted(a[:, 0], self._truth.t + 1e-6, side="right") - 1
+            for i, j in enumerate(held):
+                if j < 0 or self._truth.t[i] > a[-1, 0] + 1e-6 or a[j, 4] <= 0:
+                    continue
                 tv = truth_xy(i)
                 if tv is not None:
-                    rows.append(row)
+                    rows.append(np.concatenate([[self._truth.t[i]], a[j, 1:]]))
                     true.append(tv)
         return np.array(rows).reshape(-1, a.shape[1]), np.array(true).reshape(-1, len(true[0]) if true else 0)
 
@@ -343,14 +345,14 @@ class MatchResult:
         """(time, record) of `referee` calls and `placements` (field log), `game_state` changes
         (game controller log), or `teamcomm` fates of every agent (`teamcomm:<robot>` for one)."""
         if kind in ("referee", "placements"):
-            return read_records(self.logs["field"], f"/{kind}")
+            return read_records(self.logs["field"], kind)
         if kind == "game_state":
-            return read_records(self.logs["gamecontroller"], "/game_state")
+            return read_records(self.logs["gamecontroller"], "game_state")
         if kind == "teamcomm" or kind.startswith("teamcomm:"):
             names = [kind.split(":", 1)[1]] if ":" in kind else [n for n in self.logs if n not in ("field", "gamecontroller")]
             out = []
             for n in names:
-                out += read_records(self.logs[n], "/teamcomm")
+                out += read_records(self.logs[n], "teamcomm")
             return sorted(out, key=lambda e: e[0])
         raise ValueError(f"unknown event kind {kind!r} (referee, placements, game_state, teamcomm[:robot])")
 

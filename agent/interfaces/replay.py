@@ -7,7 +7,7 @@ alone regenerates the rest". The configured modules then run exactly as in the m
 configuration of the recording (read from the log's metadata) the regenerated commands must equal
 the recorded ones; with another configuration (`--world-model ukf`, ...) the differences show
 what the change does. `--from images` re-runs vision too, from camera images logged at every
-frame (`spl match --log-images 1`).
+frame (`spl match --log-images 1 --log-raw-images`).
 """
 
 from __future__ import annotations
@@ -27,8 +27,9 @@ from agent.memory.blocks import (
     RobotPercept,
 )
 from agent.memory.vision_blocks import CameraImage
+from agent.interfaces.log_view import AgentLog, LogPolicy, MotionCommandDigest, command_digest
 from agent.runtime import AgentRuntime
-from logs.reader import LogError, iter_messages, read_metadata
+from logs.reader import LogError, LogFile
 from logs.recorder import Recorder
 from spl.cliutil import ArgumentParser, fail
 from spl.records import RecordError, to_dict
@@ -44,10 +45,12 @@ class ReplayReport:
     first_difference: dict = field(default_factory=dict)
     modules: list[str] = field(default_factory=list)
     source: str = "percepts"
+    damage: list[str] = field(default_factory=list)
+    """What the reader stepped over (corrupt chunks, a truncation); warned about as it happened."""
 
     def as_dict(self) -> dict:
         return {"ticks": self.ticks, "commands_compared": self.compared, "commands_identical": self.identical,
-                "first_difference": self.first_difference, "modules": self.modules, "source": self.source}
+                "first_difference": self.first_difference, "modules": self.modules, "source": self.source, "damage": self.damage}
 
 
 def _diff(a: dict, b: dict, tol: float = 0.0) -> dict:
@@ -64,7 +67,14 @@ def _diff(a: dict, b: dict, tol: float = 0.0) -> dict:
 
 
 def replay(path: str, source: str = "percepts", overrides: dict | None = None, out: str | None = None) -> ReplayReport:
-    meta = read_metadata(path).get("match", {})
+    """Run a log through the logic; every tick's command is compared with the recorded one (its
+    `MotionCommandDigest`, logged every tick, and the full command where it was logged)."""
+    log = LogFile(path)
+    log.prefix  # noqa: B018 - reads the file's own metadata
+    meta = log.metadata.get("match", {})
+    if "team" not in meta:
+        log.scan()
+        meta = log.metadata.get("match", {})
     if "team" not in meta:
         raise LogError(f"{path}: not an agent log (no team in its metadata)")
     identity = RobotIdentity(team=meta["team"], player=int(meta["player"]), team_number=1 if meta["team"] == "blue" else 2)
@@ -84,36 +94,54 @@ def replay(path: str, source: str = "percepts", overrides: dict | None = None, o
     else:
         raise ValueError(f"unknown replay source {source!r} (percepts or images)")
     input_names = {b.__name__ for b in inputs}
-    recorder = Recorder(out, metadata={**meta, "replay_of": path, "replay_source": source}) if out else None
-    runtime = AgentRuntime(identity, config, seed, recorder, interface_blocks=inputs)
+    recorder = None
+    sink = None
+    if out:
+        recorder = Recorder(out, prefix=log.prefix, metadata={**meta, "replay_of": path, "replay_source": source})
+        sink = AgentLog(recorder, identity, LogPolicy.everything())
+    runtime = AgentRuntime(identity, config, seed, sink, interface_blocks=inputs)
     report = ReplayReport(modules=runtime.module_names(), source=source)
     mem = runtime.memory
     recorded_cmd: dict | None = None
+    recorded_digest: MotionCommandDigest | None = None
     pending = False
 
     def finish_tick() -> None:
-        nonlocal recorded_cmd
+        nonlocal recorded_cmd, recorded_digest
         runtime.step()
+        if sink is not None:
+            sink.frame_done(mem)
         report.ticks += 1
-        if recorded_cmd is not None:
-            replayed = to_dict(mem.get(MotionCommand))
+        cmd = mem.get(MotionCommand)
+        if recorded_digest is not None:
             report.compared += 1
-            d = _diff(replayed, recorded_cmd)
+            if command_digest(cmd) == recorded_digest.digest:
+                report.identical += 1
+            elif not report.first_difference:
+                fields = _diff(to_dict(cmd), recorded_cmd) if recorded_cmd is not None else {"replayed": to_dict(cmd), "recorded": "digest differs"}
+                report.first_difference = {"tick": recorded_digest.tick, "fields": fields}
+        elif recorded_cmd is not None:
+            report.compared += 1
+            d = _diff(to_dict(cmd), recorded_cmd)
             if not d:
                 report.identical += 1
             elif not report.first_difference:
                 report.first_difference = {"tick": recorded_cmd.get("tick"), "fields": d}
         recorded_cmd = None
+        recorded_digest = None
 
     try:
-        for m in iter_messages(path):
-            name = m.topic.lstrip("/")
+        for m in log.messages():
+            name = m.block
             if name == "FrameInfo":
                 if pending:
                     finish_tick()
                 pending = True
             if name == "MotionCommand":
                 recorded_cmd = to_dict(m.record())
+                continue
+            if name == "MotionCommandDigest":
+                recorded_digest = m.record()
                 continue
             if name in input_names and name != "RobotIdentity":
                 try:
@@ -128,6 +156,8 @@ def replay(path: str, source: str = "percepts", overrides: dict | None = None, o
     finally:
         if recorder is not None:
             recorder.close()
+    if log.damage:
+        report.damage = [d.text for d in log.damage]
     return report
 
 
@@ -135,7 +165,7 @@ def command(argv: list[str]) -> int:
     p = ArgumentParser(prog="spl replay", description="Run a recorded agent log back through the robot's logic.")
     p.add_argument("log", help="an agent's MCAP file (runs/<match>/<team>-<player>.mcap)")
     p.add_argument("--from", dest="source", choices=("percepts", "images"), default="percepts",
-                   help="feed the logged percepts (default), or the logged camera images (needs --log-images 1)")
+                   help="feed the logged percepts (default), or the logged raw camera images (needs --log-images 1 --log-raw-images)")
     p.add_argument("--world-model", choices=("simple", "ukf", "ground_truth"), default=None, help="replay with another world model")
     p.add_argument("--motion", choices=("engine", "basic"), default=None)
     p.add_argument("--out", default=None, help="write the regenerated blocks to this MCAP file")

@@ -20,7 +20,7 @@ import zenoh
 from agent.interfaces.simulated_camera import SimulatedCamera
 from agent.memory.blocks import FrameInfo, GameState, MotionCommand, RobotIdentity, TeamMessageOut, TeamMessagesIn
 from agent.runtime import AgentRuntime
-from logs.recorder import Recorder
+from agent.interfaces.log_view import AgentLog
 from teamcomm.channel import TeamChannel
 from spl.bus import FIELD_SERVER_ROLE, Keys, Waker, agent_role, undeclare_all
 from spl.protocol import CommandFrame, FrameTick, SensorFrame, TruthFrame
@@ -118,8 +118,7 @@ class SimulatorInterface:
         frame_timeout: float = 60.0,
         camera: SimulatedCamera | None = None,
         team: TeamChannel | None = None,
-        recorder: Recorder | None = None,
-        image_log_period: int = 0,
+        recorder: AgentLog | None = None,
     ) -> None:
         self.runtime = runtime
         self.link = link
@@ -128,8 +127,8 @@ class SimulatorInterface:
         self.camera = camera
         self.team = team
         self.recorder = recorder
-        self.image_log_period = image_log_period
-        """Log every Nth camera image (0: none)."""
+        """The robot's log: it is handed the camera images and the team-communication events and
+        decides, by its policy, what to write."""
         self.game_state = GameState()
         self.last_tick = -1
         self.skipped_frames = 0
@@ -260,9 +259,11 @@ class SimulatorInterface:
                 if self.camera is not None:
                     image = self.camera.capture(truth, frame.sensors, self.camera_name, frame.camera_index, frame.sim_time)
                     mem.set(image)
-                    if self.recorder is not None and self.image_log_period > 0 and frame.camera_index % self.image_log_period == 0:
-                        self.recorder.write("/CameraImage", image, frame.sim_time)
+                    if self.recorder is not None:
+                        self.recorder.image(image)
         self.runtime.step()
+        if self.recorder is not None:
+            self.recorder.frame_done(mem)
         cmd = mem.get(MotionCommand)
         cmd.tick = frame.tick
         self.camera_name = cmd.camera or "top"

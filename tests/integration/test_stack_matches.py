@@ -28,11 +28,11 @@ def test_vision_and_ukf_match_sees_the_ball_where_it_is(spl_match):
     s = match(spl_match, agents="blue-4,blue-2,red-1", perception="vision", world_model="ukf", halves=1, half_seconds=15,
               ready_seconds=5, seed=9)
     d = run_dir(s)
-    truth = {round(t, 3): f.truth for t, f in read_records(s["logs"]["field"], "/truth")}
+    truth = {round(t, 3): f.truth for t, f in read_records(s["logs"]["field"], "truth")}
     rel_errors = []
     for agent in ("blue-4", "blue-2", "red-1"):
         team, player = agent.split("-")
-        for t, p in read_records(s["logs"][agent], "/BallPercept"):
+        for t, p in read_records(s["logs"][agent], "BallPercept"):
             gt = truth.get(round(t, 3))
             if not p.seen or gt is None:
                 continue
@@ -51,7 +51,7 @@ def test_vision_and_ukf_match_sees_the_ball_where_it_is(spl_match):
         assert acc["heading_error_deg"]["median"] <= 5.0, acc
         assert acc["heading_error_deg"]["p90"] <= 10.0, acc
     # the filter logs all its models every frame
-    models = read_records(s["logs"]["blue-4"], "/LocalizationModels")
+    models = read_records(s["logs"]["blue-4"], "LocalizationModels")
     assert models and all(len(m.hypotheses) >= 1 for _, m in models[::50])
 
 
@@ -75,10 +75,10 @@ def test_a_robot_that_only_sees_the_ball_is_better_localized_with_sharing(sharin
 def test_a_spotters_opponents_reach_a_teammate_that_never_sees_them(sharing):
     on, off = sharing
     # blue-4 never detects robots itself (robot_rate=0): what it knows of red-1 came from teammates
-    assert all(not p.robots for _, p in read_records(on["logs"]["blue-4"], "/RobotPercept"))
-    truth = {round(t, 3): f.truth for t, f in read_records(on["logs"]["field"], "/truth")}
+    assert all(not p.robots for _, p in read_records(on["logs"]["blue-4"], "RobotPercept"))
+    truth = {round(t, 3): f.truth for t, f in read_records(on["logs"]["field"], "truth")}
     near = total = 0
-    for t, om in read_records(on["logs"]["blue-4"], "/OpponentModel")[300:]:
+    for t, om in read_records(on["logs"]["blue-4"], "OpponentModel")[300:]:
         gt = truth.get(round(t, 3))
         red = next((r for r in gt.robots if r.team == "red" and r.active), None) if gt else None
         if red is None:
@@ -87,11 +87,11 @@ def test_a_spotters_opponents_reach_a_teammate_that_never_sees_them(sharing):
         if any(math.hypot(o.x - red.x, o.y - red.y) < 400.0 for o in om.opponents):
             near += 1
     assert total > 100 and near / total > 0.5
-    assert all(not om.opponents for _, om in read_records(off["logs"]["blue-4"], "/OpponentModel"))
+    assert all(not om.opponents for _, om in read_records(off["logs"]["blue-4"], "OpponentModel"))
 
 
 def teamcomm_events(path):
-    return [e for _, e in read_records(path, "/teamcomm")]
+    return [e for _, e in read_records(path, "teamcomm")]
 
 
 @pytest.fixture

@@ -46,20 +46,21 @@ def test_all_ten_processes_ran_and_logged_the_whole_match(matches):
             reader = make_reader(fh)
             summary = reader.get_summary()  # finished files have a summary
             assert summary is not None and summary.statistics.message_count > 0
-            times = [m.log_time for _, _, m in reader.iter_messages(topics=["/FrameInfo"])]
+            team, player = name.split("-")
+            times = [m.log_time for _, _, m in reader.iter_messages(topics=[f"/{team}/{player}/FrameInfo"])]
         assert times == sorted(times)
         assert len(times) == ticks
         assert times[0] == 0 and abs(times[-1] / 1e9 - (ticks - 1) * 0.01) < 1e-6  # simulated, not wall, time
-    frames = read_records(s["logs"]["blue-1"], "/FrameInfo")
+    frames = read_records(s["logs"]["blue-1"], "FrameInfo")
     assert [f.tick for _, f in frames[:5]] == [0, 1, 2, 3, 4]
     assert all(abs(t - f.sim_time) < 1e-9 for t, f in frames[::97])
 
 
 def test_score_equals_the_goals_the_referee_logged(matches):
     for s in matches:
-        goals = [r for _, r in read_records(s["logs"]["field"], "/referee") if r.kind == "goal"]
+        goals = [r for _, r in read_records(s["logs"]["field"], "referee") if r.kind == "goal"]
         assert len(goals) == s["score"]["blue"] + s["score"]["red"] == len(s["goals"])
-        states = read_records(s["logs"]["gamecontroller"], "/game_state")
+        states = read_records(s["logs"]["gamecontroller"], "game_state")
         final = states[-1][1]
         assert {t.team: t.score for t in final.teams} == s["score"]
         assert final.state == "finished"
@@ -79,14 +80,15 @@ def test_agent_logs_hold_the_pipeline_blocks(matches):
     # ground truth stays in the field server's log
     with open(s["logs"]["red-4"], "rb") as fh:
         topics = {c.topic for c in make_reader(fh).get_summary().channels.values()}
-    assert "/GroundTruth" not in topics and "/truth" not in topics
+    assert topics and all(t.startswith("/red/4/") for t in topics)  # topics are per robot: ten logs open together
+    assert not any(t.endswith(("/GroundTruth", "/truth")) for t in topics)
 
 
 def test_a_lone_striker_scores_and_the_summary_records_it(spl_match):
     s = match(spl_match, 5, agents="blue-4", halves=1, half_seconds=45, ready_seconds=5)
     assert s["score"]["blue"] >= 1 and s["score"]["red"] == 0
     assert all(g["team"] == "blue" and g["player"] == 4 for g in s["goals"])
-    goals = [r for _, r in read_records(s["logs"]["field"], "/referee") if r.kind == "goal"]
+    goals = [r for _, r in read_records(s["logs"]["field"], "referee") if r.kind == "goal"]
     assert len(goals) == s["score"]["blue"]
     assert all(r.goal_colour == "yellow" for r in goals)  # blue attacks the yellow goal in the first half
 
@@ -98,9 +100,9 @@ def test_a_crashed_agent_does_not_stop_the_match(spl_match):
     # ticks 0..600 were processed; the command of the last one may die with the process
     assert s["agents"]["red-3"]["frames"] in (600, 601)
     # its log up to the crash stays readable
-    assert len(read_records(s["logs"]["red-3"], "/FrameInfo")) == 601
+    assert len(read_records(s["logs"]["red-3"], "FrameInfo")) == 601
     # the referee removed it: the game controller penalized it for pickup
-    final = read_records(s["logs"]["gamecontroller"], "/game_state")[-1][1]
+    final = read_records(s["logs"]["gamecontroller"], "game_state")[-1][1]
     assert final.team_info("red").penalties[2] == 8
 
 
@@ -123,7 +125,7 @@ def test_replay_with_another_world_model_shows_the_difference(matches, tmp_path)
     assert "MultiModelLocalization" in report.modules
     assert report.identical < report.compared  # other beliefs, other commands
     info = summarize(str(out))
-    assert info["finished"] and "/LocalizationModels" in info["channels"]
+    assert info["finished"] and "/red/4/LocalizationModels" in info["channels"]
 
 
 def test_replay_refuses_what_is_not_an_agent_log(matches, tmp_path):
@@ -145,12 +147,12 @@ def test_a_crashed_agent_can_be_restarted_and_rejoins(spl_match):
     assert red3["restarts"] == 1
     ticks = round(s["sim_seconds"] / 0.01)
     assert 601 + 100 < red3["frames"] < ticks  # it answered again after the restart
-    restarted = read_records(s["logs"]["red-3-restart1"], "/FrameInfo")
+    restarted = read_records(s["logs"]["red-3-restart1"], "FrameInfo")
     assert restarted and restarted[0][1].tick > 600
     # the referee put it back on the field: its truth is active again at the end
-    last = read_records(s["logs"]["field"], "/truth")[-1][1].truth
+    last = read_records(s["logs"]["field"], "truth")[-1][1].truth
     assert next(r for r in last.robots if r.team == "red" and r.player == 3).active
-    final = read_records(s["logs"]["gamecontroller"], "/game_state")[-1][1]
+    final = read_records(s["logs"]["gamecontroller"], "game_state")[-1][1]
     assert final.team_info("red").penalties[2] == 0
 
 
@@ -159,6 +161,6 @@ def test_the_full_stack_is_deterministic_too(spl_match):
     a = match(spl_match, 8, **args)
     b = match(spl_match, 8, repeat=1, **args)
     assert deterministic_part(a) == deterministic_part(b)
-    pa = [(t, p.seen, p.rel_x, p.rel_y) for t, p in read_records(a["logs"]["red-4"], "/BallPercept")]
-    pb = [(t, p.seen, p.rel_x, p.rel_y) for t, p in read_records(b["logs"]["red-4"], "/BallPercept")]
+    pa = [(t, p.seen, p.rel_x, p.rel_y) for t, p in read_records(a["logs"]["red-4"], "BallPercept")]
+    pb = [(t, p.seen, p.rel_x, p.rel_y) for t, p in read_records(b["logs"]["red-4"], "BallPercept")]
     assert pa == pb and any(seen for _, seen, _, _ in pa)
