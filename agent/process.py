@@ -20,6 +20,7 @@ from agent.interfaces.simulated_camera import SimulatedCamera
 from agent.interfaces.simulator import SimulatorInterface, SimulatorLink
 from agent.memory.blocks import RobotIdentity
 from agent.runtime import AgentRuntime
+from logs.live import LiveTap, live_topics
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, Keys, check_endpoint, check_match_id, open_session
@@ -28,6 +29,9 @@ from teamcomm.budget import make_policy
 from teamcomm.channel import TeamChannel
 from teamcomm.netem import add_radio_arguments, radio_config_from_args
 
+
+LIVE_CAMERA_EVERY = 3
+"""camera frames between the images the live view's robot sends (10 Hz)."""
 
 CALIBRATION_RESIDUAL = math.radians(0.05)
 """rad: what remains of a camera's mounting error after the robot's calibration (per axis)."""
@@ -52,6 +56,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
                    help="team messages: fixed 5 Hz rate, the SPL message budget, or no team communication")
     add_log_arguments(p)
+    p.add_argument("--live", action="store_true", help="publish the belief scene and log lines for the live view (spl match --live)")
+    p.add_argument("--live-camera", action="store_true", help="with --live: this robot's camera is the one shown live")
     p.add_argument("--log-name", default="", help="name of this agent's log file (default <team>-<player>)")
     p.add_argument("--param", action="append", default=[], metavar="MODULE.NAME=VALUE",
                    help="override a module parameter, e.g. OraclePerception.robot_rate=0 (repeatable)")
@@ -169,6 +175,7 @@ def command(argv: list[str]) -> int:
         return fail(f"spl agent {name}", str(exc))
     install_shutdown()
     recorder = None
+    agent_log = None
     session = None
     link = None
     status = "finished"
@@ -208,6 +215,10 @@ def command(argv: list[str]) -> int:
             recorder.add_metadata("parameters", {"overrides": json.dumps(params, sort_keys=True)})
         attach_configuration(recorder, args, runtime, policy)
         session = open_session(Endpoints(listen=args.listen, connect=args.connect))
+        if args.live:
+            if args.live_camera:
+                policy.live_camera_every = LIVE_CAMERA_EVERY
+            recorder.set_tap(LiveTap(session, args.match_id), live_topics(recorder.prefix, camera=args.live_camera))
         team = None
         if args.team_policy != "off":
             team = TeamChannel(session, args.match_id, args.team, args.player, radio=radio, policy=make_policy(args.team_policy),
@@ -216,7 +227,7 @@ def command(argv: list[str]) -> int:
         interface = SimulatorInterface(runtime, link, args.mode, args.frame_timeout, camera=camera, team=team, recorder=agent_log)
         while interface.run_tick():
             if crash_tick >= 0 and interface.last_tick >= crash_tick:
-                recorder.close()  # the log so far stays readable; the process then dies abruptly
+                agent_log.close()  # the log so far stays readable; the process then dies abruptly
                 os._exit(3)
     except (KeyboardInterrupt, Shutdown):
         status = "interrupted"
@@ -226,7 +237,9 @@ def command(argv: list[str]) -> int:
     except BusError as exc:
         return fail(f"spl agent {name}", str(exc))
     finally:
-        if recorder is not None:
+        if agent_log is not None:
+            agent_log.close()
+        elif recorder is not None:
             recorder.close()
         if link is not None:
             link.close()

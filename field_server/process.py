@@ -11,6 +11,7 @@ import json
 
 from field_server.log_view import FieldLog
 from field_server.server import FieldServer, ParticipantMissing, ServerConfig
+from logs.live import LiveTap, live_topics
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, check_endpoint, check_match_id, open_session
@@ -31,6 +32,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--listen", action="append", default=[])
     p.add_argument("--start-timeout", type=float, default=60.0)
     p.add_argument("--command-timeout", type=float, default=30.0)
+    p.add_argument("--live", action="store_true", help="publish the field scene and game lines for the live view (spl match --live)")
     return p
 
 
@@ -62,6 +64,8 @@ def command(argv: list[str]) -> int:
     error = ""
     try:
         session = open_session(Endpoints(listen=args.listen, connect=args.connect))
+        if args.live:
+            recorder.set_tap(LiveTap(session, args.match_id), live_topics("/field", camera=False))
         server = FieldServer(session, config, field_log)
         server.run()
     except (KeyboardInterrupt, Shutdown):

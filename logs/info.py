@@ -1,7 +1,8 @@
 """`spl log-info FILE...`: channels, message counts, time ranges and bytes per second of MCAP logs.
 
 Each channel shows its schema, message count, time range and its share of the file in bytes
-per simulated second (each chunk's compressed size split over the channels by message bytes).
+per simulated second (each chunk's compressed size split over its channels in proportion to
+their messages compressed alone, plus their message index entries).
 Damage (a corrupt chunk, a truncated file) is printed as warnings with what was recovered.
 `--validate` also checks every CRC and decodes every message with the schema stored in the
 file; every bad file then gets one line on stderr and the exit code is 1. A file that cannot

@@ -102,8 +102,8 @@ class ChannelInfo:
     message_bytes: int = 0
     """bytes of message data (before compression)."""
     stored_bytes: float = 0.0
-    """the channel's share of the file: each chunk's compressed size split by message bytes, and
-    its message index entries (16 bytes a message)."""
+    """the channel's share of the file: each chunk's compressed size split in proportion to the
+    channel's messages compressed on their own, and its message index entries (16 bytes a message)."""
 
 
 _warned: set[tuple[str, str]] = set()
@@ -368,7 +368,7 @@ class LogFile:
         view = memoryview(inner)
         n = len(inner)
         at = 0
-        sizes: dict[str, int] = {}
+        parts: dict[str, list] = {}
         counts: dict[str, int] = {}
         found: list[LogMessage] = []
         count = 0
@@ -393,7 +393,7 @@ class LogFile:
                     info.first = min(info.first, t)
                     info.last = max(info.last, t)
                     info.message_bytes += length - _MESSAGE.size
-                    sizes[topic] = sizes.get(topic, 0) + length - _MESSAGE.size
+                    parts.setdefault(topic, []).append(view[body_at + _MESSAGE.size:end])
                     counts[topic] = counts.get(topic, 0) + 1
                 count += 1
                 if want_messages and (wanted is None or topic in wanted):
@@ -408,8 +408,12 @@ class LogFile:
                 c = Channel.read(_stream(view[body_at:end]))
                 chans[c.id] = c
             at = end
-        if full_scan and sizes:
-            total = sum(sizes.values())
+        if full_scan and parts:
+            # each channel's share of the chunk: its messages compressed on their own, scaled so
+            # that the shares add up to the chunk's compressed size
+            squeeze = zstandard.ZstdCompressor(level=1)
+            sizes = {topic: len(squeeze.compress(b"".join(ps))) for topic, ps in parts.items()}
+            total = sum(sizes.values()) or 1
             stored = len(chunk.data)
             for topic, b in sizes.items():
                 self.channels[topic].stored_bytes += stored * b / total

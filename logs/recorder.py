@@ -70,6 +70,7 @@ class Recorder:
         options = MCAPWriteOptions(compression=MCAPCompression.Zstd, chunk_size=chunk_size, compression_threads=0, profile="")
         self._writer = foxglove.open_mcap(path, allow_overwrite=True, context=self._context, writer_options=options)
         self._channels: dict[str, foxglove.Channel] = {}
+        self._schemas: dict[str, tuple[str, str]] = {}
         self._last: dict[str, bytes] = {}
         self._lock = threading.Lock()
         self._tap = tap
@@ -92,19 +93,35 @@ class Recorder:
             ch = foxglove.Channel(topic, schema=foxglove.Schema(name=schema, encoding=encoding, data=data()),
                                   message_encoding="protobuf", context=self._context)
             self._channels[topic] = ch
+            self._schemas[topic] = (schema, encoding)
         return ch
+
+    def set_tap(self, tap: Tap | None, topics: Callable[[str], bool] | None = None) -> None:
+        """From now on, hand every message of the topics `topics` selects (all without it) to `tap`."""
+        with self._lock:
+            self._tap, self._tap_topics, self._tapped = tap, topics, {}
+
+    def _to_tap(self, topic: str, schema: str, encoding: str, t: int, data: bytes) -> None:
+        wanted = self._tapped.get(topic)
+        if wanted is None:
+            wanted = self._tapped[topic] = self._tap_topics is None or self._tap_topics(topic)
+        if wanted:
+            self._tap(TapMessage(topic, schema, encoding, t, data))
 
     def _log(self, topic: str, channel: foxglove.Channel, data: bytes, sim_time: float) -> None:
         t = _ns(sim_time)
         channel.log(data, log_time=t)
         self.messages += 1
         if self._tap is not None:
-            wanted = self._tapped.get(topic)
-            if wanted is None:
-                wanted = self._tapped[topic] = self._tap_topics is None or self._tap_topics(topic)
-            if wanted:
-                sch = channel.schema()
-                self._tap(TapMessage(topic, sch.name if sch else "", sch.encoding if sch else "", t, data))
+            schema, encoding = self._schemas[topic]
+            self._to_tap(topic, schema, encoding, t, data)
+
+    def publish(self, name: str, message: Any, sim_time: float) -> None:
+        """Hand a Foxglove message to the tap only (the live view), without writing it."""
+        with self._lock:
+            if self._tap is not None and not self.closed:
+                s = type(message).get_schema()
+                self._to_tap(self.topic(name), s.name, s.encoding, _ns(sim_time), message.encode())
 
     def write(self, name: str, record: Any, sim_time: float, changes_only: bool = False) -> bool:
         """Write a typed record at simulated time `sim_time` (s); False when skipped (closed, or
@@ -154,8 +171,6 @@ class Recorder:
             if self.closed:
                 return
             self.closed = True
-            for ch in self._channels.values():
-                ch.close()
             self._writer.close()
 
 

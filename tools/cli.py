@@ -24,7 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "colortable": ("tools.vision.colortable_build", "Build the colour table from rendered frames"),
     "loc-eval": ("tools.localization.evaluation", "Evaluate localization in scripted scenarios"),
     "calibrate-kick": ("tools.motion.calibration", "Calibrate the kick engine's distance model"),
-    "view": ("tools.view", "Pictures: the kick region and the eleven kicks for a ball position"),
+    "view": ("tools.view", "Pictures and videos: a match from above (spl view RUNDIR), the kick region"),
 }
 
 

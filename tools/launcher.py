@@ -45,6 +45,7 @@ def radio_argv(args: argparse.Namespace) -> list[str]:
     return out
 
 ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
+DEFAULT_LIVE_PORT = 8765
 DEFAULT_PERCEPTION = "vision"
 DEFAULT_WORLD_MODEL = "ukf"
 AGENT_NICENESS = 15
@@ -76,6 +77,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=0, help="loopback port of the field server (default: a free one)")
     p.add_argument("--start-timeout", type=float, default=90.0, help="s to wait for every process before kick-off")
     p.add_argument("--json", action="store_true", help="print only one JSON summary object on stdout")
+    p.add_argument("--live", nargs="?", type=int, const=DEFAULT_LIVE_PORT, default=None, metavar="PORT",
+                   help=f"serve the match live over the Foxglove WebSocket protocol on 127.0.0.1:PORT (default {DEFAULT_LIVE_PORT})")
+    p.add_argument("--live-camera", default=None, metavar="ROBOT", help="with --live: the robot whose camera is shown (default: the first robot)")
     p.add_argument("--restart-crashed", action="store_true",
                    help="restart an agent whose process dies during the match; it re-enters from the sideline")
     p.add_argument("--crash-agent", action="append", default=[], metavar="NAME@TICK",
@@ -99,6 +103,8 @@ class Launcher:
         self.agent_argv: dict[str, list[str]] = {}
         self.restarts: dict[str, int] = {a: 0 for a in self.agents}
         self.restart_logs: dict[str, list[str]] = {a: [] for a in self.agents}
+        self.live = None
+        self.session = None
 
     def say(self, text: str) -> None:
         self.messages.append(text)
@@ -175,8 +181,9 @@ class Launcher:
             raise BusError(f"port {port} is in use")
         endpoint = f"tcp/127.0.0.1:{port}"
         common = ["--match-id", self.match_id, "--out", self.run_dir]
+        live = ["--live"] if a.live is not None else []
         self._spawn("field-server", ["field-server", *common, "--seed", str(a.seed), "--mode", a.mode, "--listen", endpoint,
-                                     "--agents", ",".join(self.agents), "--start-timeout", str(a.start_timeout)])
+                                     "--agents", ",".join(self.agents), "--start-timeout", str(a.start_timeout), *live])
         deadline = time.monotonic() + 30.0
         while True:
             code = self.procs["field-server"].poll()
@@ -190,6 +197,13 @@ class Launcher:
                     raise RuntimeError("field-server did not start listening within 30 s") from None
                 time.sleep(0.1)
         session = open_session(Endpoints(connect=[endpoint]))
+        self.session = session
+        if a.live is not None:
+            from tools.live import LiveServer
+
+            self.live = LiveServer(session, self.match_id, a.live)
+            self.say(f"spl match {self.match_id}: live view on ws://127.0.0.1:{self.live.port} "
+                     "(Foxglove: Open connection, Foxglove WebSocket; layout foxglove/match-layout.json)")
         keys = Keys(self.match_id)
         subs = [session.liveliness().declare_subscriber(keys.alive_all, self._on_alive, history=True),
                 session.declare_subscriber(keys.status, self._on_status),
@@ -209,6 +223,8 @@ class Launcher:
                     "--teammates", mates, "--team-policy", a.team_policy, *log_policy_argv(a), *radio]
             if name in crash:
                 argv += ["--crash-at-tick", crash[name]]
+            if a.live is not None:
+                argv += ["--live"] + (["--live-camera"] if name == (a.live_camera or self.agents[0]) else [])
             for spec in a.agent_param:
                 robot, _, item = spec.partition(":")
                 if robot == name:
@@ -245,6 +261,9 @@ class Launcher:
         wall = time.monotonic() - wall0
         for s in subs:
             s.undeclare()
+        if self.live is not None:
+            self.live.close()
+            self.live = None
         session.close()
         self._finish_children()
         return self._summary(wall)
@@ -287,6 +306,9 @@ class Launcher:
                 p.wait()
 
     def terminate(self) -> None:
+        if self.live is not None:
+            self.live.close()
+            self.live = None
         for p in self.procs.values():
             if p.poll() is None:
                 try:
@@ -374,6 +396,13 @@ def command(argv: list[str]) -> int:
             robot, sep, item = spec.partition(":")
             if robot not in agents or not sep or "=" not in item or "." not in item.partition("=")[0]:
                 raise ValueError(f"bad --agent-param {spec!r} (expected ROBOT:MODULE.NAME=VALUE with a robot taking part)")
+        if args.live is not None:
+            if not (1 <= args.live <= 65535):
+                raise ValueError(f"--live port must be 1..65535, got {args.live}")
+            if port_in_use("127.0.0.1", args.live):
+                raise ValueError(f"--live: port {args.live} is in use")
+        if args.live_camera is not None and args.live_camera not in agents:
+            raise ValueError(f"--live-camera {args.live_camera!r} is not a robot taking part ({', '.join(agents)})")
         for spec in args.crash_agent:
             name, sep, tick = spec.partition("@")
             if name not in agents or not sep or not (tick.isdigit() or tick == "start"):

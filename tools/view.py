@@ -1,7 +1,12 @@
-"""`spl view kick-region`: draw the kick region and the eleven kicks, like the report's Figures 10-11.
+"""`spl view`: pictures and videos.
 
+    spl view RUNDIR --out match.mp4 [--fps 10] [--speed 1] [--from S] [--to S]   # a match from above
+    spl view RUNDIR --at 31.5 --out frame.png                                    # one moment of it
     spl view kick-region --x 1600 --y 300 [--heading 0] [--keeper 2800,300] [--opponent X,Y ...]
                          [--theta-sigma 1.1] [--config DIR] --out fig.png
+
+A match view (`tools.match_view`) draws the truth, every robot's belief, the balls, roles,
+score, clock and penalties from a match folder's logs. The kick region is the report's Figures 10-11:
 
 Coordinates are the attack frame (mm): x towards the opponent goal at +3000, y to the left. The
 valid region for the ball at (x, y) is shaded, every kick of Table 4 is drawn to its predicted
@@ -102,8 +107,12 @@ def command(argv: list[str]) -> int:
         print(__doc__.strip())
         return 0 if argv else 2
     if argv[0] != "kick-region":
-        print(f"spl view: unknown picture {argv[0]!r} (spl view kick-region --help)", file=sys.stderr)
-        return 2
+        if argv[0].startswith("-"):
+            print(f"spl view: expected a match folder or kick-region first, got {argv[0]!r} (spl view --help)", file=sys.stderr)
+            return 2
+        from tools import match_view
+
+        return match_view.command(argv)
     p = ArgumentParser(prog=PROG, description="Draw the kick region and Table 4's kicks for one ball position.")
     p.add_argument("--x", type=float, required=True, help="ball x, attack frame (mm)")
     p.add_argument("--y", type=float, required=True, help="ball y, attack frame (mm)")

@@ -10,8 +10,9 @@ interface hands camera images and team-communication events. Topics are prefixed
 * the motion-rate blocks: `SensorReadings` in full on camera frames (what cognition reads),
   every `motion_every` ticks, and whenever one of its discrete fields (flags) changes, the only
   part of it the motion modules read between camera frames; `MotionCommand` every
-  `motion_every` ticks and when a discrete field changes, and a `MotionCommandDigest` of it every
-  tick, so a replay checks every command exactly (`agent.interfaces.replay`);
+  `motion_every` ticks and when a discrete field changes, and a digest of every tick's command
+  (`MotionCommandDigests`, one message a camera frame), so a replay checks every command exactly
+  (`agent.interfaces.replay`);
 * the filters' full state (`OpponentTracks`, `OpponentModel`, `LocalizationModels`,
   `TeamMessageOut`, `CameraMatrix`, `VisionDebug`) every `beliefs_every` camera frames;
 * the camera every `images_every` camera frames as a JPEG `foxglove.CompressedImage`
@@ -23,7 +24,8 @@ interface hands camera images and team-communication events. Topics are prefixed
   with its uncertainty, ball, opponents, teammates as they shared themselves) every
   `scene_every` camera frames;
 * the behaviour as `foxglove.Log` lines when its role, kick or task tree changes
-  (`/blue/1/log/behaviour`) and every team-communication event (`/blue/1/log/teamcomm`).
+  (`/blue/1/log/behaviour`) and every team-communication event (`/blue/1/log/teamcomm`, one
+  message a tick, a line an event).
 """
 
 from __future__ import annotations
@@ -72,16 +74,16 @@ from logs.recorder import Recorder
 from logs.scene import FIELD_FRAME, ball_entity, colour, ellipse, log_line, robot_body, robot_entity, robot_frame, stamp
 from spl.camera import NAO_INTRINSICS
 from spl.field import SPL_2011
-from spl.records import integer, pack, record
+from spl.records import integer, pack, record, records
 
 
 @record
-class MotionCommandDigest:
-    """A fingerprint of the tick's `MotionCommand`, logged every tick: a replay compares the
-    commands it regenerates with these, tick by tick."""
+class MotionCommandDigests:
+    """Fingerprints of the `MotionCommand` of every tick since the previous message (one message
+    per camera frame): a replay compares the commands it regenerates with these, tick by tick."""
 
-    tick: int = integer(0, "tick", "tick of the command")
-    digest: int = integer(0, "", "the first 8 bytes of the BLAKE2b hash of the command's MessagePack bytes, as a signed integer")
+    first_tick: int = integer(0, "tick", "tick of the first digest")
+    digests: list[int] = records("per tick from first_tick on: the first 8 bytes of the BLAKE2b hash of the command's MessagePack bytes, as a signed integer")
 
 
 def command_digest(cmd: MotionCommand) -> int:
@@ -100,11 +102,13 @@ class LogPolicy:
     """JPEG quality of the logged camera images (OpenCV, 0..100)."""
     motion_every: int = 10
     """ticks between full motion-rate blocks (SensorReadings, MotionCommand) besides camera frames and discrete changes."""
-    beliefs_every: int = 6
+    beliefs_every: int = 10
     """camera frames between the filters' full state (the `sampled` blocks)."""
     scene_every: int = 6
     """camera frames between the belief scenes (0: none)."""
     sampled: tuple[str, ...] = ("OpponentTracks", "OpponentModel", "LocalizationModels", "TeamMessageOut", "CameraMatrix", "VisionDebug")
+    live_camera_every: int = 0
+    """camera frames between images sent to the live view only (0: this robot's camera is not shown live)."""
 
     @classmethod
     def everything(cls) -> "LogPolicy":
@@ -133,6 +137,11 @@ class AgentLog:
         self.frame = FrameInfo()
         self._discrete: dict[str, tuple] = {}
         self._image: CameraImage | None = None
+        self._live_image: CameraImage | None = None
+        self._digests: list[int] = []
+        self._digest_start = 0
+        self._digest_time = 0.0
+        self._teamcomm: list[tuple[str, str, float]] = []
         self._last_trace_key: tuple | None = None
         self.team = str(identity.team)
         self.player = identity.player
@@ -143,13 +152,19 @@ class AgentLog:
         p = self.policy
         rec = self.recorder
         if isinstance(block, FrameInfo):
+            self._flush_teamcomm()
+            if block.camera_frame:
+                self._flush_digests()
             self.frame = block
             rec.write(name, block, sim_time)
             return
         tick, camera = self.frame.tick, self.frame.camera_frame
         if isinstance(block, (SensorReadings, MotionCommand)):
             if isinstance(block, MotionCommand):
-                rec.write("MotionCommandDigest", MotionCommandDigest(tick=block.tick, digest=command_digest(block)), sim_time)
+                if not self._digests:
+                    self._digest_start = block.tick
+                self._digests.append(command_digest(block))
+                self._digest_time = sim_time
                 camera = False  # commands are not what cognition reads
             d = _discrete(block) if not isinstance(block, MotionCommand) else (block.kick_active, str(block.camera), len(block.joint_targets))
             changed = self._discrete.get(name) != d
@@ -160,8 +175,8 @@ class AgentLog:
         if name == "teamcomm":
             rec.write(name, block, sim_time)
             ev = block
-            text = f"{ev.kind} {ev.side} #{ev.sequence} {ev.sender or '?'} -> {ev.receiver or 'team'}" + (f": {ev.reason}" if ev.reason else "")
-            rec.write_message("log/teamcomm", log_line(sim_time, text, f"{self.team}/{self.player}/teamcomm", TEAMCOMM_LEVEL.get(ev.kind, "info")), sim_time)
+            self._teamcomm.append((f"{ev.kind} {ev.side} #{ev.sequence} {ev.sender or '?'} -> {ev.receiver or 'team'}"
+                                   + (f": {ev.reason}" if ev.reason else ""), TEAMCOMM_LEVEL.get(ev.kind, "info"), sim_time))
             return
         if name in p.sampled and p.beliefs_every > 1 and self.frame.camera_index % p.beliefs_every != 0:
             return
@@ -177,13 +192,19 @@ class AgentLog:
             self._image = image
             if self.policy.raw_images:
                 self.recorder.write("CameraImage", image, image.sim_time)
+        live = self.policy.live_camera_every
+        if live > 0 and image.frame_index % live == 0 and self._image is None:
+            self._live_image = image
 
     def frame_done(self, memory) -> None:
         """After the tick's modules ran: the views of this frame."""
         f = self.frame
         if self._image is not None:
-            self._camera_views(self._image, memory, f.sim_time)
+            self._camera_views(self._image, memory, f.sim_time, self.recorder.write_message)
             self._image = None
+        if self._live_image is not None:
+            self._camera_views(self._live_image, memory, f.sim_time, self.recorder.publish)
+            self._live_image = None
         every = self.policy.scene_every
         if f.camera_frame and every > 0 and f.camera_index % every == 0:
             self.recorder.write_message("belief", self.belief_scene(memory, f.sim_time), f.sim_time)
@@ -223,22 +244,23 @@ class AgentLog:
                                             lifetime=life))
         return SceneUpdate(entities=entities)
 
-    def _camera_views(self, image: CameraImage, memory, t: float) -> None:
+    def _camera_views(self, image: CameraImage, memory, t: float, emit) -> None:
+        """The image as JPEG, its calibration and the frame's detections, given to `emit`
+        (the recorder's `write_message`, or `publish` for the live view only)."""
         frame_id = robot_frame(self.team, self.player, f"camera_{image.camera}")
         yuyv = np.frombuffer(image.data, np.uint8).reshape(image.height, image.width, 2)
         ok, jpeg = cv2.imencode(".jpg", cv2.cvtColor(yuyv, cv2.COLOR_YUV2BGR_YUYV), [cv2.IMWRITE_JPEG_QUALITY, self.policy.jpeg_quality])
         if not ok:
             return
         ts = stamp(t)
-        rec = self.recorder
-        rec.write_message("camera/image", CompressedImage(timestamp=ts, frame_id=frame_id, data=jpeg.tobytes(), format="jpeg"), t)
+        emit("camera/image", CompressedImage(timestamp=ts, frame_id=frame_id, data=jpeg.tobytes(), format="jpeg"), t)
         cm = memory.get(CameraMatrix) if memory.has(CameraMatrix) else None
         k = (cm.fx, cm.fy, cm.cx, cm.cy) if cm is not None and cm.fx > 0 else (NAO_INTRINSICS.fx, NAO_INTRINSICS.fy, NAO_INTRINSICS.cx, NAO_INTRINSICS.cy)
         fx, fy, cx, cy = k
-        rec.write_message("camera/calibration", CameraCalibration(
+        emit("camera/calibration", CameraCalibration(
             timestamp=ts, frame_id=frame_id, width=image.width, height=image.height, distortion_model="plumb_bob", D=[0.0] * 5,
             K=[fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0], R=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0], P=[fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0]), t)
-        rec.write_message("camera/detections", detections(memory, t, cm if cm is not None and cm.valid else None), t)
+        emit("camera/detections", detections(memory, t, cm if cm is not None and cm.valid else None), t)
 
     def _behaviour(self, trace: BehaviourTrace, t: float) -> None:
         key = (str(trace.role), trace.kick_choice, tuple(_NUMBER.sub("#", ln) for ln in trace.lines))
@@ -252,7 +274,25 @@ class AgentLog:
         self.recorder.write_message("log/behaviour", log_line(t, text, f"{self.team}/{self.player}/behaviour",
                                                               "warning" if trace.kick_choice else "info"), t)
 
+    def _flush_digests(self) -> None:
+        if self._digests:
+            self.recorder.write("MotionCommandDigests", MotionCommandDigests(first_tick=self._digest_start, digests=self._digests), self._digest_time)
+            self._digests = []
+
+    def _flush_teamcomm(self) -> None:
+        if self._teamcomm:
+            order = ("debug", "info", "warning", "error")
+            level = max((lv for _, lv, _ in self._teamcomm), key=order.index)
+            t = self._teamcomm[0][2]
+            text = "\n".join(line for line, _, _ in self._teamcomm)
+            self.recorder.write_message("log/teamcomm", log_line(t, text, f"{self.team}/{self.player}/teamcomm", level), t)
+            self._teamcomm = []
+
     def close(self) -> None:
+        """Write what is still pending (the last digests and team-comm lines) and finish the file."""
+        if not self.recorder.closed:
+            self._flush_teamcomm()
+            self._flush_digests()
         self.recorder.close()
 
 

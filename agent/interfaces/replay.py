@@ -27,7 +27,7 @@ from agent.memory.blocks import (
     RobotPercept,
 )
 from agent.memory.vision_blocks import CameraImage
-from agent.interfaces.log_view import AgentLog, LogPolicy, MotionCommandDigest, command_digest
+from agent.interfaces.log_view import AgentLog, LogPolicy, MotionCommandDigests, command_digest
 from agent.runtime import AgentRuntime
 from logs.reader import LogError, LogFile
 from logs.recorder import Recorder
@@ -66,9 +66,58 @@ def _diff(a: dict, b: dict, tol: float = 0.0) -> dict:
     return out
 
 
+class _Commands:
+    """Compares replayed commands with the recorded ones tick by tick: by digest (a log has one
+    for every tick, in batches that may come after the ticks they cover), and by the full command
+    where one was logged (a log without digests is compared on its full commands only)."""
+
+    def __init__(self, report: ReplayReport) -> None:
+        self.report = report
+        self.digests: dict[int, int] = {}
+        self.full: dict[int, dict] = {}
+        self.done: dict[int, tuple[int, dict]] = {}
+        self.any_digest = False
+
+    def recorded_command(self, cmd: dict) -> None:
+        self.full[int(cmd.get("tick", -1))] = cmd
+
+    def recorded_digests(self, batch: MotionCommandDigests) -> None:
+        self.any_digest = True
+        for i, d in enumerate(batch.digests):
+            self.digests[batch.first_tick + i] = d
+        for tick in [t for t in self.done if t in self.digests]:
+            self._compare(tick)
+
+    def replayed(self, cmd: MotionCommand) -> None:
+        self.done[cmd.tick] = (command_digest(cmd), to_dict(cmd))
+        if cmd.tick in self.digests or (not self.any_digest and cmd.tick in self.full):
+            self._compare(cmd.tick)
+
+    def _compare(self, tick: int) -> None:
+        digest, cmd = self.done.pop(tick)
+        recorded = self.digests.pop(tick, None)
+        full = self.full.pop(tick, None)
+        r = self.report
+        r.compared += 1
+        same = digest == recorded if recorded is not None else not _diff(cmd, full)
+        if same:
+            r.identical += 1
+        elif not r.first_difference:
+            fields = _diff(cmd, full) if full is not None else {"replayed": cmd, "recorded": "another command (its digest differs)"}
+            r.first_difference = {"tick": tick, "fields": fields}
+        for t in [t for t in self.full if t < tick]:
+            del self.full[t]
+
+    def finish(self) -> None:
+        """Ticks still waiting: compared on their full command when the log has no digests."""
+        for tick in sorted(self.done):
+            if tick in self.digests or (not self.any_digest and tick in self.full):
+                self._compare(tick)
+
+
 def replay(path: str, source: str = "percepts", overrides: dict | None = None, out: str | None = None) -> ReplayReport:
     """Run a log through the logic; every tick's command is compared with the recorded one (its
-    `MotionCommandDigest`, logged every tick, and the full command where it was logged)."""
+    digest, logged for every tick, and the full command where it was logged)."""
     log = LogFile(path)
     log.prefix  # noqa: B018 - reads the file's own metadata
     meta = log.metadata.get("match", {})
@@ -102,33 +151,15 @@ def replay(path: str, source: str = "percepts", overrides: dict | None = None, o
     runtime = AgentRuntime(identity, config, seed, sink, interface_blocks=inputs)
     report = ReplayReport(modules=runtime.module_names(), source=source)
     mem = runtime.memory
-    recorded_cmd: dict | None = None
-    recorded_digest: MotionCommandDigest | None = None
+    commands = _Commands(report)
     pending = False
 
     def finish_tick() -> None:
-        nonlocal recorded_cmd, recorded_digest
         runtime.step()
         if sink is not None:
             sink.frame_done(mem)
         report.ticks += 1
-        cmd = mem.get(MotionCommand)
-        if recorded_digest is not None:
-            report.compared += 1
-            if command_digest(cmd) == recorded_digest.digest:
-                report.identical += 1
-            elif not report.first_difference:
-                fields = _diff(to_dict(cmd), recorded_cmd) if recorded_cmd is not None else {"replayed": to_dict(cmd), "recorded": "digest differs"}
-                report.first_difference = {"tick": recorded_digest.tick, "fields": fields}
-        elif recorded_cmd is not None:
-            report.compared += 1
-            d = _diff(to_dict(cmd), recorded_cmd)
-            if not d:
-                report.identical += 1
-            elif not report.first_difference:
-                report.first_difference = {"tick": recorded_cmd.get("tick"), "fields": d}
-        recorded_cmd = None
-        recorded_digest = None
+        commands.replayed(mem.get(MotionCommand))
 
     try:
         for m in log.messages():
@@ -138,10 +169,10 @@ def replay(path: str, source: str = "percepts", overrides: dict | None = None, o
                     finish_tick()
                 pending = True
             if name == "MotionCommand":
-                recorded_cmd = to_dict(m.record())
+                commands.recorded_command(to_dict(m.record()))
                 continue
-            if name == "MotionCommandDigest":
-                recorded_digest = m.record()
+            if name == "MotionCommandDigests":
+                commands.recorded_digests(m.record())
                 continue
             if name in input_names and name != "RobotIdentity":
                 try:
@@ -153,9 +184,10 @@ def replay(path: str, source: str = "percepts", overrides: dict | None = None, o
                 mem.set(block)
         if pending:
             finish_tick()
+        commands.finish()
     finally:
-        if recorder is not None:
-            recorder.close()
+        if sink is not None:
+            sink.close()
     if log.damage:
         report.damage = [d.text for d in log.damage]
     return report
