@@ -104,7 +104,6 @@ class Launcher:
         self.restarts: dict[str, int] = {a: 0 for a in self.agents}
         self.restart_logs: dict[str, list[str]] = {a: [] for a in self.agents}
         self.live = None
-        self.session = None
 
     def say(self, text: str) -> None:
         self.messages.append(text)
@@ -197,7 +196,6 @@ class Launcher:
                     raise RuntimeError("field-server did not start listening within 30 s") from None
                 time.sleep(0.1)
         session = open_session(Endpoints(connect=[endpoint]))
-        self.session = session
         if a.live is not None:
             from tools.live import LiveServer
 

@@ -138,3 +138,49 @@ def test_pymcap_doctor_reports_no_error(run):
         r = subprocess.run([exe, "doctor", run.logs[name]], capture_output=True, text=True, timeout=600)
         out = r.stdout + r.stderr
         assert r.returncode == 0 and " 0 errors" in out or "passed MCAP doctor" in out, out[-2000:]
+
+
+def test_the_layout_names_topics_and_fields_the_logs_have(run):
+    import json
+
+    layout = json.loads((Path(__file__).resolve().parents[2] / "foxglove" / "match-layout.json").read_text())
+    panels = layout["configById"]
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+
+    assert sorted(leaves(layout["layout"])) == sorted(panels)
+    topics = {}
+    for name, path in run.logs.items():
+        for topic, ch in LogFile(path).scan().channels.items():
+            topics[topic.replace("/blue/4/", "/blue/1/")] = ch
+    named = set(panels["3D!field"]["topics"]) - {t for t in panels["3D!field"]["topics"] if not t.startswith(("/field", "/blue/1"))}
+    named |= {panels["Image!camera"]["imageMode"]["imageTopic"], panels["Image!camera"]["imageMode"]["calibrationTopic"],
+              *panels["Image!camera"]["imageMode"]["annotations"], panels["RosOut!events"]["topicToRender"],
+              panels["RosOut!behaviour"]["topicToRender"]}
+    missing = sorted(t for t in named if t not in topics)
+    assert not missing, missing
+    for panel in ("StateTransitions!game", "Plot!score"):
+        for p in panels[panel]["paths"]:
+            topic, _, field = p["value"].partition(".")
+            assert topic in topics, topic
+            cls = _record_of(topics[topic].schema)
+            assert field.split(".")[0].split("[")[0] in cls.__struct_fields__, p["value"]
+    script = layout["userNodes"]["pose-error"]["sourceCode"]
+    for topic in ("/field/truth", "/blue/1/RobotPose"):
+        assert topic in script and topic in topics
+
+
+def _record_of(schema: str):
+    from spl.records import record_type
+
+    return record_type(schema.split(".", 1)[1])
+
+
+def test_a_robot_logs_at_most_100_kb_per_simulated_second(run):
+    import os
+
+    for robot in ("blue-4", "red-4"):
+        log = LogFile(run.logs[robot]).scan()
+        seconds = max(c.last for c in log.channels.values())
+        assert os.path.getsize(run.logs[robot]) / seconds <= 100_000, f"{robot}: {os.path.getsize(run.logs[robot]) / seconds:.0f} B/s"
