@@ -137,6 +137,8 @@ def replay(path: str, source: str = "percepts", overrides: dict | None = None, o
     if source == "percepts":
         inputs = tuple(b for b in INTERFACE_BLOCKS if b is not CameraImage) + PERCEPT_BLOCKS
     elif source == "images":
+        if log.topic("CameraImage") not in log.scan().channels:
+            raise LogError(f"{path}: no raw camera images to replay vision from (record with --log-images 1 --log-raw-images)")
         inputs = INTERFACE_BLOCKS
         if config.perception != "vision":
             config.perception = "vision"

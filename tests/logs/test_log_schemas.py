@@ -7,6 +7,7 @@ its record; topics are per robot so that the ten files open together; the attach
 """
 
 import math
+import re
 import shutil
 import subprocess
 import sys
@@ -38,9 +39,9 @@ def _official(name: str):
     return message_factory.GetMessageClass(pool.FindMessageTypeByName(name)), schema.data
 
 
-@pytest.fixture(scope="module")
-def run(request):
-    return request.getfixturevalue("spl_match")(seed=8, **FULL_STACK)
+@pytest.fixture
+def run(spl_match):
+    return spl_match(seed=8, **FULL_STACK)
 
 
 def _foxglove_messages(path: str) -> dict[str, list]:
@@ -137,7 +138,7 @@ def test_pymcap_doctor_reports_no_error(run):
     for name in ("field", "gamecontroller", "blue-4"):
         r = subprocess.run([exe, "doctor", run.logs[name]], capture_output=True, text=True, timeout=600)
         out = r.stdout + r.stderr
-        assert r.returncode == 0 and " 0 errors" in out or "passed MCAP doctor" in out, out[-2000:]
+        assert r.returncode == 0 and "passed" in out and not re.search(r"\berror\b", out.replace("0 errors", "")), out[-2000:]
 
 
 def test_the_layout_names_topics_and_fields_the_logs_have(run):

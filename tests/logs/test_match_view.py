@@ -15,9 +15,9 @@ pytestmark = pytest.mark.match
 FAST = dict(perception="oracle", world_model="simple", agents="blue-4,red-1", halves=1, half_seconds=8, ready_seconds=3)
 
 
-@pytest.fixture(scope="module")
-def run(request):
-    return request.getfixturevalue("spl_match")(seed=21, **FAST)
+@pytest.fixture
+def run(spl_match):
+    return spl_match(seed=21, **FAST)
 
 
 def _spl(*args):

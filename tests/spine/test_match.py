@@ -75,8 +75,8 @@ def test_same_seed_same_match_other_seed_other_match(matches):
 
 def test_agent_logs_hold_the_pipeline_blocks(matches):
     s = matches[0]
-    for topic in ("/SensorReadings", "/BallPercept", "/RobotPose", "/BallModel", "/MotionRequest", "/MotionCommand", "/BehaviourTrace", "/GameState"):
-        assert read_records(s["logs"]["red-4"], topic), topic
+    for block in ("SensorReadings", "BallPercept", "RobotPose", "BallModel", "MotionRequest", "MotionCommand", "BehaviourTrace", "GameState"):
+        assert read_records(s["logs"]["red-4"], block), block
     # ground truth stays in the field server's log
     with open(s["logs"]["red-4"], "rb") as fh:
         topics = {c.topic for c in make_reader(fh).get_summary().channels.values()}
