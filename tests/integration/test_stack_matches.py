@@ -58,7 +58,8 @@ def test_vision_and_ukf_match_sees_the_ball_where_it_is(spl_match):
 @pytest.fixture
 def sharing(spl_match):
     common = dict(agents="blue-4,blue-2,blue-3,red-4", perception="oracle", world_model="ukf", halves=1, half_seconds=30,
-                  ready_seconds=5, seed=4, agent_param=BALL_ONLY + ["blue-4:OraclePerception.robot_rate=0"])
+                  ready_seconds=5, seed=4, agent_param=BALL_ONLY + ["blue-4:OraclePerception.robot_rate=0"],
+                  log_beliefs_every=1)  # the opponent model in every frame's log (by default every 10th)
     on = match(spl_match, **common, team_policy="rate")
     off = match(spl_match, **common, team_policy="off")
     return on, off
