@@ -80,8 +80,9 @@ camera images are logged by the interface at a chosen rate (they are 600 KB each
 MODULES: dict[str, type[Module]] = {m.name(): m for m in REGISTRY}
 """The registered modules by name (the names of their config files)."""
 
-COLOUR_TABLE_ATTACHMENT = "colortable.npy"
-"""Name of the attachment holding a robot's colour table in its log (`.npy` bytes)."""
+COLOUR_TABLE_ATTACHMENT = "colortable.npz"
+"""Name of the attachment holding a robot's colour table in its log (a compressed `.npz` archive
+with the table as `vuy`, `ColourTable.to_bytes(compressed=True)`; `ColourTable.from_bytes` reads it)."""
 
 HEADLESS_ONLY: dict[str, set[str]] = {"motion": {"light"}}
 """Provider sets that only the headless game's interface can serve (the light world carries out

@@ -38,7 +38,7 @@ def command(argv: list[str]) -> int:
     p.add_argument("--json", action="store_true", help="one JSON object per line")
     args = p.parse_args(argv)
     try:
-        events = read_records(args.file, "/referee")
+        events = read_records(args.file, "referee")
     except LogError as exc:
         return fail("spl referee-log", str(exc), code=1)
     for t, ev in events:

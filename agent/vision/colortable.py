@@ -98,17 +98,28 @@ class ColourTable:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(self.to_bytes())
 
-    def to_bytes(self) -> bytes:
-        """The table as the bytes of a `.npy` file (what `save` writes and log attachments hold)."""
+    def to_bytes(self, compressed: bool = False) -> bytes:
+        """The table as the bytes of a `.npy` file (what `save` writes), or with `compressed` of a
+        compressed `.npz` archive holding it as `vuy` (what log attachments hold: about 3 KB
+        instead of 256 KB)."""
         buf = io.BytesIO()
-        np.save(buf, self.vuy, allow_pickle=False)
+        if compressed:
+            np.savez_compressed(buf, vuy=self.vuy)
+        else:
+            np.save(buf, self.vuy, allow_pickle=False)
         return buf.getvalue()
 
     @classmethod
     def from_bytes(cls, data: bytes) -> ColourTable:
-        """A table from the bytes of a `.npy` file."""
+        """A table from the bytes of a `.npy` file or of a `.npz` archive holding it as `vuy`."""
         try:
-            return cls(np.load(io.BytesIO(data), allow_pickle=False))
+            loaded = np.load(io.BytesIO(data), allow_pickle=False)
+            if isinstance(loaded, np.lib.npyio.NpzFile):
+                with loaded:
+                    if "vuy" not in loaded.files:
+                        raise ValueError("the archive holds no 'vuy' array")
+                    loaded = loaded["vuy"]
+            return cls(loaded)
         except (OSError, ValueError, EOFError) as exc:
             raise ValueError(f"not a colour table ({exc})") from None
 

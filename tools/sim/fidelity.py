@@ -41,8 +41,8 @@ def match_figures(run_dir: str) -> dict:
     from spl.rules import attack_sign
 
     field_log = os.path.join(run_dir, "field.mcap")
-    states = read_records(field_log, "/game_state")
-    truths = [(t, tf) for t, tf in read_records(field_log, "/truth") if isinstance(tf, TruthFrame)]
+    states = read_records(field_log, "game_state")
+    truths = [(t, tf) for t, tf in read_records(field_log, "truth") if isinstance(tf, TruthFrame)]
     with open(os.path.join(run_dir, "field.summary.json")) as fh:
         fs = json.load(fh)
     with open(os.path.join(run_dir, "gamecontroller.summary.json")) as fh:
