@@ -1,7 +1,7 @@
 """`spl referee-log runs/M/field.mcap`: the referee's decisions in a match, one line each.
 
 Goals, balls out, penalty calls with their evidence, robots carried off and returned, robots whose
-process stopped or came back: what `field.mcap` `/referee` holds, in simulated time.
+process stopped or came back: what `field.mcap` `/field/referee` holds, in simulated time.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import json
 
 from logs.reader import LogError, read_records
 from spl.cliutil import ArgumentParser, fail
-from spl.records import to_dict_generic
+from spl.records import to_dict
 
 
 def describe(ev) -> str:
@@ -45,7 +45,7 @@ def command(argv: list[str]) -> int:
         if args.kind and ev.kind not in args.kind:
             continue
         if args.json:
-            print(json.dumps({"log_time": round(t, 3), **to_dict_generic(ev)}))
+            print(json.dumps({"log_time": round(t, 3), **to_dict(ev)}))
         else:
             print(f"{t:8.2f}s  {describe(ev)}")
     return 0
