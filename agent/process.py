@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -12,17 +13,18 @@ import numpy as np
 
 from agent.config import COLOUR_TABLE_ATTACHMENT, HEADLESS_ONLY, AgentConfig
 from agent.framework.scheduler import SchedulerError
-
+from agent.interfaces.log_view import AgentLog, LogPolicy
 from agent.interfaces.simulated_camera import SimulatedCamera
 from agent.interfaces.simulator import SimulatorInterface, SimulatorLink
 from agent.memory.blocks import RobotIdentity
-from agent.parameters import ParameterError, parse_param_spec, provider_groups
+from agent.parameters import ParameterError, as_tree, parse_param_spec, provider_groups
 from agent.runtime import AgentRuntime
 from agent.vision.module import VisionPerception
+from logs.live import LiveTap, live_topics
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, Keys, check_endpoint, check_match_id, open_session
-from spl.cliutil import ArgumentParser, fail
+from spl.cliutil import ArgumentParser, fail, non_negative_int
 from teamcomm.budget import make_policy
 from teamcomm.channel import TeamChannel
 from teamcomm.netem import add_radio_arguments, radio_config_from_args
@@ -30,6 +32,9 @@ from agent.interfaces.simulator import StatusSender
 from spl.gc_packet import GAMECONTROLLER_DATA_PORT, GAMECONTROLLER_RETURN_PORT
 from spl.udp import check_port
 
+
+LIVE_CAMERA_EVERY = 3
+"""camera frames between the images the live view's robot sends (10 Hz)."""
 
 
 def parser() -> argparse.ArgumentParser:
@@ -50,7 +55,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--teammates", default="1,2,3,4", help="players of this team taking part (team messages)")
     p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
                    help="team messages: fixed 5 Hz rate, the SPL message budget, or no team communication")
-    p.add_argument("--log-images", type=int, default=30, metavar="N", help="log every Nth camera image (0: none; 1: all, for replay)")
+    add_log_arguments(p)
+    p.add_argument("--live", action="store_true", help="publish the belief scene and log lines for the live view (spl match --live)")
+    p.add_argument("--live-camera", action="store_true", help="with --live: this robot's camera is the one shown live")
     p.add_argument("--log-name", default="", help="name of this agent's log file (default <team>-<player>)")
     p.add_argument("--param", action="append", default=[], metavar="MODULE.NAME=VALUE",
                    help="override a module parameter, applied after every file, e.g. OraclePerception.robot_rate=0 (repeatable)")
@@ -71,6 +78,63 @@ def add_provider_arguments(p: argparse.ArgumentParser, default: bool = True) -> 
         p.add_argument("--" + group.replace("_", "-"), choices=sorted(set(g.sets) - HEADLESS_ONLY.get(group, set())),
                        default=g.default if default else None,
                        help=f"{helps.get(group, group)} of config/providers.toml (default {g.default})")
+
+
+def positive_int(text: str) -> int:
+    n = non_negative_int(text)
+    if n == 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return n
+
+
+def add_log_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of what a robot logs (`agent.interfaces.log_view.LogPolicy`); `spl match` passes them on."""
+    d = LogPolicy()
+    p.add_argument("--log-images", type=non_negative_int, default=d.images_every, metavar="N",
+                   help=f"log every Nth camera image as JPEG (0: none; default {d.images_every})")
+    p.add_argument("--log-raw-images", action="store_true", help="also log the raw YUYV images (for spl replay --from images, with --log-images 1)")
+    p.add_argument("--jpeg-quality", type=non_negative_int, default=d.jpeg_quality, metavar="Q", help=f"JPEG quality 0..100 (default {d.jpeg_quality})")
+    p.add_argument("--log-motion-every", type=positive_int, default=d.motion_every, metavar="TICKS",
+                   help=f"ticks between full sensor readings and motion commands (default {d.motion_every}; 1: all)")
+    p.add_argument("--log-beliefs-every", type=positive_int, default=d.beliefs_every, metavar="FRAMES",
+                   help=f"camera frames between the filters' full state (default {d.beliefs_every}; 1: all)")
+    p.add_argument("--log-scene-every", type=non_negative_int, default=d.scene_every, metavar="FRAMES",
+                   help=f"camera frames between belief scenes (0: none; default {d.scene_every})")
+
+
+def log_policy_from_args(args: argparse.Namespace) -> LogPolicy:
+    if args.jpeg_quality > 100:
+        raise ValueError(f"--jpeg-quality must be 0..100, got {args.jpeg_quality}")
+    return LogPolicy(images_every=args.log_images, raw_images=args.log_raw_images, jpeg_quality=args.jpeg_quality,
+                     motion_every=args.log_motion_every, beliefs_every=args.log_beliefs_every, scene_every=args.log_scene_every)
+
+
+def log_policy_argv(args: argparse.Namespace) -> list[str]:
+    """The log options to hand on to an agent process."""
+    out = ["--log-images", str(args.log_images), "--jpeg-quality", str(args.jpeg_quality), "--log-motion-every", str(args.log_motion_every),
+           "--log-beliefs-every", str(args.log_beliefs_every), "--log-scene-every", str(args.log_scene_every)]
+    return out + (["--log-raw-images"] if args.log_raw_images else [])
+
+
+def effective_parameters(runtime: AgentRuntime) -> dict[str, dict]:
+    """Every module's parameters as it runs them (files, calibration and command line applied)."""
+    return {m.name(): as_tree(m.params) for m in runtime.scheduler.modules}
+
+
+def attach_configuration(recorder: Recorder, args: argparse.Namespace, runtime: AgentRuntime, policy: LogPolicy) -> None:
+    """The robot's configuration, its modules' effective parameters and its colour table, as attachments."""
+    config = {"team": args.team, "player": args.player, "seed": args.seed, "mode": args.mode, "perception": args.perception,
+              "world_model": args.world_model, "motion": args.motion, "behaviour": args.behaviour, "team_config": args.team_config or "",
+              "team_policy": args.team_policy, "teammates": args.teammates, "modules": runtime.module_names(),
+              "parameter_overrides": list(args.param), "log_policy": dataclasses.asdict(policy)}
+    recorder.attach("configuration.json", "application/json", json.dumps(config, indent=1, default=str).encode())
+    params = effective_parameters(runtime)
+    recorder.attach("parameters.json", "application/json", json.dumps(params, indent=1, sort_keys=True, default=str).encode())
+    vision = next((m for m in runtime.scheduler.modules if isinstance(m, VisionPerception)), None)
+    if vision is not None:
+        # the colour table this robot sees with (replay checks it against the recorded digest)
+        recorder.attach(COLOUR_TABLE_ATTACHMENT, "application/x-npz", vision.pipeline.table.to_bytes(compressed=True))
+        recorder.add_metadata("colortable", {"path": str(vision.params.colortable), "sha256": vision.pipeline.table.sha256})
 
 
 def command(argv: list[str]) -> int:
@@ -114,8 +178,13 @@ def command(argv: list[str]) -> int:
         radio = radio_config_from_args(args, seed=args.seed)
     except (ValueError, OSError) as exc:
         return fail(f"spl agent {name}", f"bad radio settings: {exc}")
+    try:
+        policy = log_policy_from_args(args)
+    except ValueError as exc:
+        return fail(f"spl agent {name}", str(exc))
     install_shutdown()
     recorder = None
+    agent_log = None
     session = None
     link = None
     status = "finished"
@@ -126,7 +195,7 @@ def command(argv: list[str]) -> int:
     status_udp = None
     try:
         log_name = args.log_name or name
-        recorder = Recorder(os.path.join(out_dir, f"{log_name}.mcap"), metadata={
+        recorder = Recorder(os.path.join(out_dir, f"{log_name}.mcap"), prefix=f"/{args.team}/{args.player}", metadata={
             "match_id": args.match_id, "seed": args.seed, "team": args.team, "player": args.player,
             "perception": args.perception, "world_model": args.world_model, "motion": args.motion, "behaviour": args.behaviour,
             "mode": args.mode,
@@ -141,7 +210,8 @@ def command(argv: list[str]) -> int:
             cal_rng = np.random.default_rng(np.random.SeedSequence(args.seed, spawn_key=(team_key, args.player, 901)))
             config.calibration = {"CameraMatrixProvider": camera.calibrated_offsets(cal_rng)}
         try:
-            runtime = AgentRuntime(identity, config, args.seed, recorder)
+            agent_log = AgentLog(recorder, identity, policy)
+            runtime = AgentRuntime(identity, config, args.seed, agent_log)
         except ParameterError as exc:
             return fail(f"spl agent {name}", str(exc))
         except (SchedulerError, ValueError) as exc:
@@ -152,12 +222,12 @@ def command(argv: list[str]) -> int:
         recorder.add_metadata("modules", {"order": ",".join(runtime.module_names())})
         for record_name, data in runtime.parameter_metadata().items():
             recorder.add_metadata(record_name, data)
-        vision = next((m for m in runtime.scheduler.modules if isinstance(m, VisionPerception)), None)
-        if vision is not None:
-            # the colour table this robot sees with, in its own log
-            recorder.attach(COLOUR_TABLE_ATTACHMENT, vision.pipeline.table.to_bytes(), "application/x-npy")
-            recorder.add_metadata("colortable", {"path": str(vision.params.colortable), "sha256": vision.pipeline.table.sha256})
+        attach_configuration(recorder, args, runtime, policy)
         session = open_session(Endpoints(listen=args.listen, connect=args.connect))
+        if args.live:
+            if args.live_camera:
+                policy.live_camera_every = LIVE_CAMERA_EVERY
+            recorder.set_tap(LiveTap(session, args.match_id), live_topics(recorder.prefix, camera=args.live_camera))
         team = None
         if args.team_policy != "off":
             team = TeamChannel(session, args.match_id, args.team, args.player, radio=radio, policy=make_policy(args.team_policy),
@@ -168,11 +238,11 @@ def command(argv: list[str]) -> int:
                 status_udp = StatusSender(args.udp_port, args.udp_return_port)
             except OSError as exc:
                 return fail(f"spl agent {name}", f"cannot listen on UDP port {args.udp_port}: {exc.strerror or exc}", code=1)
-        interface = SimulatorInterface(runtime, link, args.mode, args.frame_timeout, camera=camera, team=team, recorder=recorder,
-                                       image_log_period=args.log_images, status_udp=status_udp)
+        interface = SimulatorInterface(runtime, link, args.mode, args.frame_timeout, camera=camera, team=team, recorder=agent_log,
+                                       status_udp=status_udp)
         while interface.run_tick():
             if crash_tick >= 0 and interface.last_tick >= crash_tick:
-                recorder.close()  # the log so far stays readable; the process then dies abruptly
+                agent_log.close()  # the log so far stays readable; the process then dies abruptly
                 os._exit(3)
     except (KeyboardInterrupt, Shutdown):
         status = "interrupted"
@@ -182,7 +252,9 @@ def command(argv: list[str]) -> int:
     except BusError as exc:
         return fail(f"spl agent {name}", str(exc))
     finally:
-        if recorder is not None:
+        if agent_log is not None:
+            agent_log.close()
+        elif recorder is not None:
             recorder.close()
         if link is not None:
             link.close()

@@ -6,15 +6,21 @@ import argparse
 import os
 import sys
 
+import dataclasses
+import json
+
+from field_server.log_view import FieldLog
 from field_server.referee import RefereeParams
 from field_server.server import FieldServer, ParticipantMissing, ServerConfig
-from spl.gc_packet import GAMECONTROLLER_DATA_PORT, parse_team_numbers
-from spl.penalties import DEFAULT_REFEREE_CONFIG, load_referee_config
-from spl.udp import check_port
+from logs.live import LiveTap, live_topics
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, check_endpoint, check_match_id, open_session
 from spl.cliutil import ArgumentParser, fail, write_json_atomic
+from spl.field import SPL_2011
+from spl.gc_packet import GAMECONTROLLER_DATA_PORT, parse_team_numbers
+from spl.penalties import DEFAULT_REFEREE_CONFIG, load_referee_config
+from spl.udp import check_port
 
 ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
 
@@ -35,6 +41,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--udp-port", type=int, default=GAMECONTROLLER_DATA_PORT, help="with --external-gc: where its packets arrive")
     p.add_argument("--team-numbers", default="1,2", help="GameController team numbers of blue and red")
     p.add_argument("--halves", type=int, choices=(1, 2), default=2, help="with --external-gc: the half after which the game is over")
+    p.add_argument("--live", action="store_true", help="publish the field scene and game lines for the live view (spl match --live)")
     return p
 
 
@@ -59,15 +66,20 @@ def command(argv: list[str]) -> int:
     config = ServerConfig(match_id=args.match_id, seed=args.seed, mode=args.mode, agents=agents,
                           start_timeout=args.start_timeout, command_timeout=args.command_timeout, out_dir=out_dir,
                           referee=referee, external_gc=args.external_gc, udp_port=args.udp_port, team_numbers=team_numbers, halves=args.halves)
-    recorder = Recorder(os.path.join(out_dir, "field.mcap"), metadata={
+    recorder = Recorder(os.path.join(out_dir, "field.mcap"), prefix="/field", metadata={
         "match_id": args.match_id, "seed": args.seed, "mode": args.mode, "agents": ",".join(agents), "software_version": __version__})
+    recorder.attach("configuration.json", "application/json", json.dumps(dataclasses.asdict(config), indent=1).encode())
+    recorder.attach("field.json", "application/json", json.dumps(dataclasses.asdict(SPL_2011), indent=1).encode())
+    field_log = FieldLog(recorder, SPL_2011)
     server = None
     session = None
     status = "finished"
     error = ""
     try:
         session = open_session(Endpoints(listen=args.listen, connect=args.connect))
-        server = FieldServer(session, config, recorder)
+        if args.live:
+            recorder.set_tap(LiveTap(session, args.match_id), live_topics("/field", camera=False))
+        server = FieldServer(session, config, field_log)
         server.run()
     except (KeyboardInterrupt, Shutdown):
         status = "interrupted"

@@ -10,12 +10,14 @@ bytes, `spl.gc_packet`); with `--udp` the same packets are broadcast on UDP (por
 `--udp-address`, in the 2011 version 7 layout with `--gc-version 7`), and robot status packets
 (RGrt) are received on the return port as well as over Zenoh. Manual referee commands (`spl gc`)
 arrive as Zenoh queries and are answered with one line. Everything it publishes is logged to
-`gamecontroller.mcap`.
+`gamecontroller.mcap` (topics `/gc/game_state`, `/gc/referee`, `/gc/placements`; the match rules attached).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import os
 import queue
 import sys
@@ -252,8 +254,9 @@ def command(argv: list[str]) -> int:
     out_dir = os.path.join(args.out, args.match_id) if os.path.basename(os.path.normpath(args.out)) != args.match_id else args.out
     os.makedirs(out_dir, exist_ok=True)
     install_shutdown()
-    recorder = Recorder(os.path.join(out_dir, "gamecontroller.mcap"), metadata={
+    recorder = Recorder(os.path.join(out_dir, "gamecontroller.mcap"), prefix="/gc", metadata={
         "match_id": args.match_id, "half_seconds": args.half_seconds, "halves": args.halves, "software_version": __version__})
+    recorder.attach("rules.json", "application/json", json.dumps(dataclasses.asdict(rules), indent=1).encode())
     node = None
     session = None
     udp = None

@@ -27,7 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "colortable": ("tools.vision.colortable_build", "Build a colour table (rendered frames, own images, a robot log) or draw one"),
     "loc-eval": ("tools.localization.evaluation", "Evaluate localization in scripted scenarios"),
     "calibrate-kick": ("tools.motion.calibration", "Calibrate the kick engine's distance model"),
-    "view": ("tools.view", "Pictures: the kick region and the eleven kicks for a ball position"),
+    "view": ("tools.view", "Pictures and videos: a match from above (spl view RUNDIR), the kick region"),
     "sim": ("tools.sim.cli", "Play a headless game in one process (behaviour simulation), pictures, scenarios"),
     "sweep": ("tools.sim.sweep", "Many headless games per parameter setting: wins, draws, losses with intervals"),
 }

@@ -21,6 +21,7 @@ import time
 
 from agent.config import HEADLESS_ONLY
 from agent.parameters import ParameterError, provider_groups
+from agent.process import add_log_arguments, log_policy_argv, log_policy_from_args
 from spl import gc_packet
 from spl.messages import GameState
 from spl.penalties import DEFAULT_REFEREE_CONFIG, load_referee_config
@@ -50,6 +51,7 @@ def radio_argv(args: argparse.Namespace) -> list[str]:
     return out
 
 ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
+DEFAULT_LIVE_PORT = 8765
 AGENT_NICENESS = 15
 """Agents run at a lower CPU priority than the field server and game controller (see ARCHITECTURE.md)."""
 
@@ -79,7 +81,7 @@ def parser() -> argparse.ArgumentParser:
                    help="override a module parameter of every robot, after the config files (repeatable)")
     p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
                    help="team messages at 5 Hz, under the SPL message budget, or none")
-    p.add_argument("--log-images", type=int, default=30, metavar="N", help="agents log every Nth camera image (0: none, 1: all)")
+    add_log_arguments(p)
     p.add_argument("--agent-param", action="append", default=[], metavar="ROBOT:MODULE.NAME=VALUE",
                    help="override a module parameter of one robot, e.g. blue-4:OraclePerception.robot_rate=0 (repeatable)")
     add_radio_arguments(p)
@@ -89,6 +91,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=0, help="loopback port of the field server (default: a free one)")
     p.add_argument("--start-timeout", type=float, default=90.0, help="s to wait for every process before kick-off")
     p.add_argument("--json", action="store_true", help="print only one JSON summary object on stdout")
+    p.add_argument("--live", nargs="?", type=int, const=DEFAULT_LIVE_PORT, default=None, metavar="PORT",
+                   help=f"serve the match live over the Foxglove WebSocket protocol on 127.0.0.1:PORT (default {DEFAULT_LIVE_PORT})")
+    p.add_argument("--live-camera", default=None, metavar="ROBOT", help="with --live: the robot whose camera is shown (default: the first robot)")
     p.add_argument("--restart-crashed", action="store_true",
                    help="restart an agent whose process dies during the match; it re-enters from the sideline")
     p.add_argument("--referee-config", default=DEFAULT_REFEREE_CONFIG, help="the automatic referee's rules (default config/referee.toml)")
@@ -123,6 +128,7 @@ class Launcher:
         self.agent_argv: dict[str, list[str]] = {}
         self.restarts: dict[str, int] = {a: 0 for a in self.agents}
         self.restart_logs: dict[str, list[str]] = {a: [] for a in self.agents}
+        self.live = None
 
     def behaviour(self, team: str) -> str:
         """The behaviour provider set a team plays with."""
@@ -208,6 +214,8 @@ class Launcher:
         fs_argv = ["field-server", *common, "--seed", str(a.seed), "--mode", a.mode, "--listen", endpoint,
                    "--agents", ",".join(self.agents), "--start-timeout", str(a.start_timeout), "--referee-config", a.referee_config,
                    "--team-numbers", a.team_numbers]
+        if a.live is not None:
+            fs_argv += ["--live"]
         if a.external_gc:
             fs_argv += ["--external-gc", "--udp-port", str(a.udp_port), "--halves", str(a.halves)]
         self._spawn("field-server", fs_argv)
@@ -224,6 +232,12 @@ class Launcher:
                     raise RuntimeError("field-server did not start listening within 30 s") from None
                 time.sleep(0.1)
         session = open_session(Endpoints(connect=[endpoint]))
+        if a.live is not None:
+            from tools.live import LiveServer
+
+            self.live = LiveServer(session, self.match_id, a.live)
+            self.say(f"spl match {self.match_id}: live view on ws://127.0.0.1:{self.live.port} "
+                     "(Foxglove: Open connection, Foxglove WebSocket; layout foxglove/match-layout.json)")
         keys = Keys(self.match_id)
         subs = [session.liveliness().declare_subscriber(keys.alive_all, self._on_alive, history=True),
                 session.declare_subscriber(keys.status, self._on_status),
@@ -248,12 +262,14 @@ class Launcher:
             argv = ["agent", *common, "--team", team, "--player", player, "--seed", str(a.seed), "--mode", a.mode,
                     "--perception", a.perception, "--world-model", a.world_model, "--motion", a.motion,
                     "--behaviour", self.behaviour(team), "--connect", endpoint,
-                    "--teammates", mates, "--team-policy", a.team_policy, "--log-images", str(a.log_images), *radio,
+                    "--teammates", mates, "--team-policy", a.team_policy, *log_policy_argv(a), *radio,
                     "--team-number", numbers[team]]
             if a.udp or a.external_gc:
                 argv += ["--udp", "--udp-port", str(a.udp_port), "--udp-return-port", str(a.udp_return_port)]
             if name in crash:
                 argv += ["--crash-at-tick", crash[name]]
+            if a.live is not None:
+                argv += ["--live"] + (["--live-camera"] if name == (a.live_camera or self.agents[0]) else [])
             team_config = a.blue_config if team == "blue" else a.red_config
             if team_config:
                 argv += ["--team-config", os.path.abspath(team_config)]
@@ -295,6 +311,9 @@ class Launcher:
         wall = time.monotonic() - wall0
         for s in subs:
             s.undeclare()
+        if self.live is not None:
+            self.live.close()
+            self.live = None
         session.close()
         self._finish_children()
         return self._summary(wall)
@@ -337,6 +356,9 @@ class Launcher:
                 p.wait()
 
     def terminate(self) -> None:
+        if self.live is not None:
+            self.live.close()
+            self.live = None
         for p in self.procs.values():
             if p.poll() is None:
                 try:
@@ -446,8 +468,7 @@ def command(argv: list[str]) -> int:
             radio_config_from_args(args, seed=args.seed)
         except (ValueError, OSError) as exc:
             raise ValueError(f"bad radio settings: {exc}") from None
-        if args.log_images < 0:
-            raise ValueError(f"--log-images must be >= 0, got {args.log_images}")
+        log_policy_from_args(args)
         for spec in args.agent_param:
             robot, sep, item = spec.partition(":")
             if robot not in agents or not sep or "=" not in item or "." not in item.partition("=")[0]:
@@ -459,6 +480,13 @@ def command(argv: list[str]) -> int:
         check_port(args.udp_return_port, "--udp-return-port")
         if args.external_gc and args.udp:
             raise ValueError("--external-gc follows another GameController: --udp (ours on UDP) does not go with it")
+        if args.live is not None:
+            if not (1 <= args.live <= 65535):
+                raise ValueError(f"--live port must be 1..65535, got {args.live}")
+            if port_in_use("127.0.0.1", args.live):
+                raise ValueError(f"--live: port {args.live} is in use")
+        if args.live_camera is not None and args.live_camera not in agents:
+            raise ValueError(f"--live-camera {args.live_camera!r} is not a robot taking part ({', '.join(agents)})")
         for spec in args.crash_agent:
             name, sep, tick = spec.partition("@")
             if name not in agents or not sep or not (tick.isdigit() or tick == "start"):

@@ -1,7 +1,7 @@
 """`spl referee-log runs/M/field.mcap`: the referee's decisions in a match, one line each.
 
 Goals, balls out, penalty calls with their evidence, robots carried off and returned, robots whose
-process stopped or came back: what `field.mcap` `/referee` holds, in simulated time.
+process stopped or came back: what `field.mcap` `/field/referee` holds, in simulated time.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ def command(argv: list[str]) -> int:
     p.add_argument("--json", action="store_true", help="one JSON object per line")
     args = p.parse_args(argv)
     try:
-        events = read_records(args.file, "/referee")
+        events = read_records(args.file, "referee")
     except LogError as exc:
         return fail("spl referee-log", str(exc), code=1)
     for t, ev in events:

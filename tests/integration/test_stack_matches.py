@@ -55,11 +55,11 @@ def test_vision_and_ukf_match_sees_the_ball_where_it_is(spl_match, tmp_path):
             if (regions == region).sum() > 200:
                 assert (seen[regions == region] == c).mean() > 0.9, (f.name, c)
     d = run_dir(s)
-    truth = {round(t, 3): f.truth for t, f in read_records(s["logs"]["field"], "/truth")}
+    truth = {round(t, 3): f.truth for t, f in read_records(s["logs"]["field"], "truth")}
     rel_errors = []
     for agent in ("blue-4", "blue-2", "red-1"):
         team, player = agent.split("-")
-        for t, p in read_records(s["logs"][agent], "/BallPercept"):
+        for t, p in read_records(s["logs"][agent], "BallPercept"):
             gt = truth.get(round(t, 3))
             if not p.seen or gt is None:
                 continue
@@ -78,7 +78,7 @@ def test_vision_and_ukf_match_sees_the_ball_where_it_is(spl_match, tmp_path):
         assert acc["heading_error_deg"]["median"] <= 5.0, acc
         assert acc["heading_error_deg"]["p90"] <= 10.0, acc
     # the filter logs all its models every frame
-    models = read_records(s["logs"]["blue-4"], "/LocalizationModels")
+    models = read_records(s["logs"]["blue-4"], "LocalizationModels")
     assert models and all(len(m.hypotheses) >= 1 for _, m in models[::50])
 
 
@@ -94,7 +94,8 @@ def sharing(spl_match, tmp_path_factory):
     referee.write_text(NO_PENALTIES)
     common = dict(agents="blue-4,blue-2,blue-3,red-4", perception="oracle", world_model="ukf", halves=1, half_seconds=30,
                   ready_seconds=5, seed=4, agent_param=BALL_ONLY + ["blue-4:OraclePerception.robot_rate=0"],
-                  referee_config=str(referee))
+                  referee_config=str(referee),
+                  log_beliefs_every=1)  # the opponent model in every frame's log (by default every 10th)
     on = match(spl_match, **common, team_policy="rate")
     off = match(spl_match, **common, team_policy="off")
     return on, off
@@ -111,10 +112,10 @@ def test_a_robot_that_only_sees_the_ball_is_better_localized_with_sharing(sharin
 def test_a_spotters_opponents_reach_a_teammate_that_never_sees_them(sharing):
     on, off = sharing
     # blue-4 never detects robots itself (robot_rate=0): what it knows of red-1 came from teammates
-    assert all(not p.robots for _, p in read_records(on["logs"]["blue-4"], "/RobotPercept"))
-    truth = {round(t, 3): f.truth for t, f in read_records(on["logs"]["field"], "/truth")}
+    assert all(not p.robots for _, p in read_records(on["logs"]["blue-4"], "RobotPercept"))
+    truth = {round(t, 3): f.truth for t, f in read_records(on["logs"]["field"], "truth")}
     near = total = 0
-    for t, om in read_records(on["logs"]["blue-4"], "/OpponentModel")[300:]:
+    for t, om in read_records(on["logs"]["blue-4"], "OpponentModel")[300:]:
         gt = truth.get(round(t, 3))
         red = next((r for r in gt.robots if r.team == "red" and r.active), None) if gt else None
         if red is None:
@@ -123,11 +124,11 @@ def test_a_spotters_opponents_reach_a_teammate_that_never_sees_them(sharing):
         if any(math.hypot(o.x - red.x, o.y - red.y) < 400.0 for o in om.opponents):
             near += 1
     assert total > 100 and near / total > 0.5
-    assert all(not om.opponents for _, om in read_records(off["logs"]["blue-4"], "/OpponentModel"))
+    assert all(not om.opponents for _, om in read_records(off["logs"]["blue-4"], "OpponentModel"))
 
 
 def teamcomm_events(path):
-    return [e for _, e in read_records(path, "/teamcomm")]
+    return [e for _, e in read_records(path, "teamcomm")]
 
 
 @pytest.fixture

@@ -45,7 +45,7 @@ def test_a_match_with_penalties_called_applied_and_counted(tmp_path):
     assert s["agents"]["blue-2"]["penalties"].get("illegal_defender", 0) >= 1
     assert s["agents"]["red-3"]["penalties"].get("request_for_pickup") == 1  # its process stopped
     assert any(c["robot"] == "blue-2" and c["penalty"] == "illegal_defender" for c in s["penalty_calls"])
-    referee = [ev for _, ev in read_records(s["logs"]["field"], "/referee")]
+    referee = [ev for _, ev in read_records(s["logs"]["field"], "referee")]
     calls = [ev for ev in referee if ev.kind == "penalty" and ev.team == "blue" and ev.player == 2]
     first = calls[0]
     assert first.penalty == "illegal_defender" and first.penalty_seconds == 4.0 and first.duration >= 1.0
@@ -55,11 +55,11 @@ def test_a_match_with_penalties_called_applied_and_counted(tmp_path):
     assert first.sim_time <= removed.sim_time < first.sim_time + 0.2
     assert returned.sim_time == pytest.approx(removed.sim_time + 4.0, abs=0.25)
     # the game state carries the penalty and its count-down
-    states = [gs for _, gs in read_records(s["logs"]["gamecontroller"], "/game_state")]
+    states = [gs for _, gs in read_records(s["logs"]["gamecontroller"], "game_state")]
     out = [gs.team_info("blue").secs_till_unpenalised[1] for gs in states if gs.team_info("blue").penalties[1] == 5]
     assert out and max(out) == 4 and min(out) >= 1
     # carried off: off the carpet and still; back on its sideline after the release, then walking in
-    truth = [(t, tf.truth) for t, tf in read_records(s["logs"]["field"], "/truth")]
+    truth = [(t, tf.truth) for t, tf in read_records(s["logs"]["field"], "truth")]
 
     def pose(t_from, t_to):
         return [(t, next(r for r in tr.robots if r.team == "blue" and r.player == 2)) for t, tr in truth if t_from <= t <= t_to]
@@ -141,11 +141,11 @@ def test_a_match_follows_an_external_gamecontroller(tmp_path):
     assert s["agents"]["red-4"]["penalties"] == {"player_pushing": 1}
     assert s["external_gc_packets"]["accepted"] > 20 and s["external_gc_packets"]["rejected"] == {}
     field = s["logs"]["field"]
-    states = [gs.state for _, gs in read_records(field, "/game_state")]
+    states = [gs.state for _, gs in read_records(field, "game_state")]
     assert states == ["initial", "ready", "set", "playing", "ready", "set", "playing", "finished"]
-    kinds = [pc.kind for _, pc in read_records(field, "/placements")]
+    kinds = [pc.kind for _, pc in read_records(field, "placements")]
     assert kinds.count("kickoff_positions") == 2 and "ball" in kinds
-    referee = [ev for _, ev in read_records(field, "/referee")]
+    referee = [ev for _, ev in read_records(field, "referee")]
     removed = [ev for ev in referee if ev.kind == "robot_removed"]
     returned = [ev for ev in referee if ev.kind == "robot_returned"]
     assert [(e.team, e.player, e.penalty) for e in removed] == [("red", 4, "player_pushing")]

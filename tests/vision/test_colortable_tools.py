@@ -147,10 +147,13 @@ def test_show_draws_the_slices_of_a_table(tmp_path, capsys):
 def test_a_table_attached_to_a_log_reads_back(tmp_path):
     table = ColourTable.load()
     rec = Recorder(str(tmp_path / "a.mcap"))
-    rec.attach(COLOUR_TABLE_ATTACHMENT, table.to_bytes(), "application/x-npy")
+    rec.attach(COLOUR_TABLE_ATTACHMENT, "application/x-npz", table.to_bytes(compressed=True))
     rec.close()
-    back = ColourTable.from_bytes(read_attachments(str(tmp_path / "a.mcap"))[COLOUR_TABLE_ATTACHMENT])
+    attached = read_attachments(str(tmp_path / "a.mcap"))[COLOUR_TABLE_ATTACHMENT]
+    assert len(attached) < len(table.to_bytes()) / 10  # compressed: a few KB of the 256 KB table
+    back = ColourTable.from_bytes(attached)
     assert np.array_equal(back.vuy, table.vuy)
+    assert np.array_equal(ColourTable.from_bytes(table.to_bytes()).vuy, table.vuy)  # a plain .npy file too
     with pytest.raises(ValueError, match="not a colour table"):
         ColourTable.from_bytes(b"nonsense")
 

@@ -9,11 +9,11 @@ from one of three sources:
   mask `NAME.labels.png` (one colour per class, as `tools.vision.labels.MASK_BGR`; black: not
   labelled) is taken as labelled; a frame with a pose file `NAME.pose.json` is labelled
   automatically from the field model (see `pose_objects`); other frames are skipped;
-* `--log ROBOT.mcap` (repeatable: a team's logs): a robot's own log. Its camera images are
-  labelled automatically from its camera matrix of the same frame and its field pose: the truth
-  of `field.mcap` beside the log (or `--truth FILE`) when there is one, with the ball and the
-  other robots; otherwise the robot's own pose estimate (only confident frames, wider margins,
-  field model only).
+* `--log ROBOT.mcap` (repeatable: a team's logs): a robot's own log with raw camera images
+  (`spl match --log-raw-images`). Its images are labelled automatically from its camera matrix at
+  that frame (the last one it logged) and its field pose: the truth of `field.mcap` beside the log
+  (or `--truth FILE`) when there is one, with the ball and the other robots; otherwise the robot's
+  own pose estimate (only confident frames, wider margins, field model only).
 
 Only pixels well inside each labelled region give samples (`--margin` px). The JSON summary
 includes the overlap report of `ColourTableFitter.overlap_report`. `show` draws a table's Y slices.
@@ -22,6 +22,7 @@ includes the overlap report of `ColourTableFitter.overlap_report`. `show` draws 
 from __future__ import annotations
 
 import argparse
+import bisect
 import json
 import math
 import os
@@ -194,20 +195,22 @@ def log_frames(path: str, truth_path: str | None, margin: int, max_frames: int |
     import agent.memory.blocks  # noqa: F401 - the blocks resolve by schema name
     import agent.memory.vision_blocks  # noqa: F401
     from agent.vision.camera_matrix import camera_model_from_block
-    from logs.reader import LogError, read_metadata, read_records
+    from logs.reader import Held, LogError, read_metadata, read_records
     from tools.vision.autolabel import FieldObjects, KnownRobot, auto_label
 
     if not os.path.isfile(path):
         raise InputError(f"log {path} does not exist")
     try:
         meta = read_metadata(path).get("match", {})
-        images = read_records(path, "/CameraImage")
-        matrices = {round(t, 3): m for t, m in read_records(path, "/CameraMatrix")}
-        poses = {round(t, 3): p for t, p in read_records(path, "/RobotPose")}
+        images = read_records(path, "CameraImage")
+        # robots log these blocks when they change (and the camera matrix on sampled frames):
+        # the value at an image's time is the last one logged by then
+        matrices = Held(read_records(path, "CameraMatrix"))
+        poses = Held(read_records(path, "RobotPose"))
     except LogError as exc:
         raise InputError(str(exc)) from None
     if not images:
-        raise InputError(f"log {path} holds no camera images (agents log them with --log-images N)")
+        raise InputError(f"log {path} holds no raw camera images (agents log them with --log-images N --log-raw-images)")
     team, player = meta.get("team"), int(meta.get("player", "0") or 0)
     if truth_path is None:
         beside = os.path.join(os.path.dirname(os.path.abspath(path)), "field.mcap")
@@ -217,10 +220,9 @@ def log_frames(path: str, truth_path: str | None, margin: int, max_frames: int |
         if not os.path.isfile(truth_path):
             raise InputError(f"truth log {truth_path} does not exist")
         try:
-            truth = {round(t, 3): f.truth for t, f in read_records(truth_path, "/truth")}
+            truth = {round(t, 3): f.truth for t, f in read_records(truth_path, "truth")}
         except LogError as exc:
             raise InputError(str(exc)) from None
-    times = sorted(matrices)
     counts = {"images": len(images), "used": 0, "no_camera_matrix": 0, "head_turning": 0, "fallen": 0,
               "pose_uncertain": 0, "pose_from": "truth" if truth else "own estimate"}
     if max_frames is not None and len(images) > max_frames:
@@ -229,15 +231,16 @@ def log_frames(path: str, truth_path: str | None, margin: int, max_frames: int |
     frames = []
     for t, image in images:
         key = round(t, 3)
-        m = matrices.get(key)
+        k = bisect.bisect_right(matrices.times, t + 1e-6) - 1
+        m = matrices.values[k] if k >= 0 else None
         if m is None or not m.valid or len(image.data) != image.width * image.height * 2:
             counts["no_camera_matrix"] += 1
             continue
-        k = times.index(key)
-        if k > 0:
-            prev_t = times[k - 1]
-            prev = matrices[prev_t]
-            rate = abs(m.head_yaw - prev.head_yaw) / max(key - prev_t, 1e-3)
+        if k > 0 and matrices.times[k] > t - 1e-6:
+            # the matrix changed at this frame: the head's rate since the one logged before
+            prev_t = matrices.times[k - 1]
+            prev = matrices.values[k - 1]
+            rate = abs(m.head_yaw - prev.head_yaw) / max(t - prev_t, 1e-3)
             if rate > MAX_HEAD_RATE:
                 counts["head_turning"] += 1
                 continue
@@ -258,7 +261,7 @@ def log_frames(path: str, truth_path: str | None, margin: int, max_frames: int |
             field_camera = camera.in_field(me.x, me.y, me.theta)
             frames.append(LabelledFrame(f"{t:.3f}", yuyv, regions=auto_label(field_camera, objects), margin=margin))
         else:
-            pose = poses.get(key)
+            pose = poses.at(t)
             cov = np.array(pose.covariance, dtype=float).reshape(3, 3) if pose is not None and len(pose.covariance) == 9 else None
             if pose is None or not pose.valid or cov is None or math.sqrt(max(cov[0, 0], cov[1, 1])) > MAX_POSE_SIGMA[0] \
                     or math.sqrt(cov[2, 2]) > MAX_POSE_SIGMA[1]:
@@ -371,7 +374,7 @@ def command(argv: list[str]) -> int:
     b.add_argument("--seed", type=int, default=2011, help="random seed of the rendered scenes (default 2011)")
     b.add_argument("--variation", default="default", help="render the frames as this variation shows them")
     b.add_argument("--images", help="folder of frames with label masks (NAME.labels.png) or poses (NAME.pose.json)")
-    b.add_argument("--log", action="append", help="a robot's MCAP log with camera images (repeatable: a team's logs)")
+    b.add_argument("--log", action="append", help="a robot's MCAP log with raw camera images (spl match --log-raw-images; repeatable: a team's logs)")
     b.add_argument("--truth", help="field server log with the truth of that match (default: field.mcap beside the log)")
     b.add_argument("--max-frames", type=int, default=None, help="use at most this many of the log's images")
     b.add_argument("--margin", type=int, default=2, help="px kept clear of region boundaries when auto labelling")
