@@ -38,12 +38,13 @@ def _rot(x: float, y: float, c: float, s: float) -> tuple[float, float]:
     return c * x - s * y, s * x + c * y
 
 
-def camera_footprint_points(head_yaw: float, head_pitch: float, camera: str, torso_height: float,
-                            max_range: float) -> list[tuple[float, float]]:
-    """Ground polygon (robot frame, mm, counter-clockwise) seen by the camera, cut at `max_range`.
+def camera_footprint_rays(head_yaw: float, head_pitch: float, camera: str, torso_height: float) -> list[tuple[bool, float, float, float]]:
+    """Where the rays of the image corners and edge midpoints meet the ground (robot frame, mm).
 
-    Rays of the image corners and edge midpoints are intersected with the ground; rays at or
-    above the horizon end at `max_range`. Plain floats: this runs for every robot on every frame.
+    One entry per ray of `_FOOTPRINT_RAYS`: (True, x, y, distance) for a ray that hits the ground,
+    (False, x, y, 0) with the unit horizontal direction for a ray at or above the horizon. Cutting
+    them at a range (`footprint_polygon`) gives the footprint of that range; the rays do not
+    depend on it, so one frame computes them once.
     """
     if camera == "bottom":
         cx, cz, cpitch = NAO.bottom_camera_x, NAO.bottom_camera_z, NAO.bottom_camera_pitch
@@ -57,13 +58,9 @@ def camera_footprint_points(head_yaw: float, head_pitch: float, camera: str, tor
     hz = -cx * sp + cz * cp
     px, py = hx * cy, hx * sy
     pz = torso_height + NAO.neck_offset_z + hz
-    tx, ty = math.tan(NAO.camera_fov_x / 2), math.tan(NAO.camera_fov_y / 2)
     c_pitch, s_pitch = math.cos(pitch), math.sin(pitch)
-    pts = []
-    for ax, ay in _FOOTPRINT_RAYS:
-        # ray in camera frame: forward x, left y, up z; image right is -y, image down is -z
-        ry = -tx * ax
-        rz = -ty * ay
+    rays = []
+    for ry, rz in _FOOTPRINT_RAY_DIRECTIONS:
         # rotate by pitch (down positive) about y, then yaw about z
         dx = c_pitch + s_pitch * rz
         dz = -s_pitch + c_pitch * rz
@@ -71,21 +68,44 @@ def camera_footprint_points(head_yaw: float, head_pitch: float, camera: str, tor
         if dz < -1e-6:
             t = pz / -dz
             gx, gy = px + wx * t, py + wy * t
-            d = math.hypot(gx, gy)
-            if d > max_range:
-                gx, gy = gx * max_range / d, gy * max_range / d
+            rays.append((True, gx, gy, math.hypot(gx, gy)))
         else:
             horiz = math.hypot(wx, wy)
-            gx, gy = wx / horiz * max_range, wy / horiz * max_range
-        pts.append((gx, gy))
+            rays.append((False, wx / horiz, wy / horiz, 0.0))
+    return rays
+
+
+def footprint_polygon(rays: list[tuple[bool, float, float, float]], max_range: float) -> list[tuple[float, float]]:
+    """The footprint polygon of `camera_footprint_rays`, cut at `max_range` (counter-clockwise)."""
+    pts = []
+    for ground, x, y, d in rays:
+        if ground:
+            if d > max_range:
+                x, y = x * max_range / d, y * max_range / d
+        else:
+            x, y = x * max_range, y * max_range
+        pts.append((x, y))
     # order the polygon counter-clockwise around its centre
-    mx = sum(p[0] for p in pts) / len(pts)
-    my = sum(p[1] for p in pts) / len(pts)
-    pts.sort(key=lambda p: math.atan2(p[1] - my, p[0] - mx))
+    mx = sum([q[0] for q in pts]) / len(pts)
+    my = sum([q[1] for q in pts]) / len(pts)
+    atan2 = math.atan2
+    pts.sort(key=lambda q: atan2(q[1] - my, q[0] - mx))
     return pts
 
 
+def camera_footprint_points(head_yaw: float, head_pitch: float, camera: str, torso_height: float,
+                            max_range: float) -> list[tuple[float, float]]:
+    """Ground polygon (robot frame, mm, counter-clockwise) seen by the camera, cut at `max_range`.
+
+    Rays of the image corners and edge midpoints are intersected with the ground; rays at or
+    above the horizon end at `max_range`. Plain floats: this runs for every robot on every frame.
+    """
+    return footprint_polygon(camera_footprint_rays(head_yaw, head_pitch, camera, torso_height), max_range)
+
+
 _FOOTPRINT_RAYS = ((-1, -1), (0, -1), (1, -1), (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0))
+# each ray in the camera frame (forward x, left y, up z; image right is -y, image down is -z): (y, z) at x = 1
+_FOOTPRINT_RAY_DIRECTIONS = tuple((-math.tan(NAO.camera_fov_x / 2) * ax, -math.tan(NAO.camera_fov_y / 2) * ay) for ax, ay in _FOOTPRINT_RAYS)
 
 
 def camera_footprint(head_yaw: float, head_pitch: float, camera: str, torso_height: float, max_range: float) -> np.ndarray:
@@ -152,8 +172,49 @@ class OracleParams:
     min_line_length: float = quantity(150.0, "mm", "length of a line that must be in view for it to be seen")
 
 
+FOOTPRINT_MARGIN = 1.0
+"""mm: a point (or a whole segment) farther than this outside a footprint's bounding box is out of
+view without the polygon test; closer ones take the exact test, so the answer is the polygon's."""
+
+
+def _bounded_footprint(rays: list[tuple[bool, float, float, float]], max_range: float) -> tuple:
+    """(polygon, min x, max x, min y, max y): `footprint_polygon` and its bounding box widened by the margin."""
+    xs = []
+    ys = []
+    for ground, x, y, d in rays:
+        if ground:
+            if d > max_range:
+                x, y = x * max_range / d, y * max_range / d
+        else:
+            x, y = x * max_range, y * max_range
+        xs.append(x)
+        ys.append(y)
+    # counter-clockwise around the centre: the order `footprint_polygon` sorts into
+    mx = sum(xs) / len(xs)
+    my = sum(ys) / len(ys)
+    atan2 = math.atan2
+    keys = [atan2(y - my, x - mx) for x, y in zip(xs, ys)]
+    poly = [(xs[i], ys[i]) for i in sorted(range(len(keys)), key=keys.__getitem__)]
+    m = FOOTPRINT_MARGIN
+    return poly, min(xs) - m, max(xs) + m, min(ys) - m, max(ys) + m
+
+
+def _cuts(rays: list[tuple[bool, float, float, float]], max_range: float) -> bool:
+    """Whether cutting at `max_range` moves a ray's end (else every such range gives one polygon)."""
+    for ground, _x, _y, d in rays:
+        if not ground or d > max_range:
+            return True
+    return False
+
+
 class OraclePerception(Module):
-    """Percepts from ground truth with field-of-view limits, misses and noise."""
+    """Percepts from ground truth with field-of-view limits, misses and noise.
+
+    Per frame the camera's ground rays are computed once and cut at each object type's range; a
+    point far outside a footprint's bounding box skips the polygon test. The random draws are the
+    same, in the same order, as one `random()` per object in view and two normal draws per noisy
+    measurement (`normal(0, s)` is `0 + s * standard_normal()` in numpy, so it is written so).
+    """
 
     requires = (GroundTruth, RobotIdentity, FrameInfo, SensorReadings)
     uses = (MotionCommand,)
@@ -164,6 +225,9 @@ class OraclePerception(Module):
     def __init__(self, memory, rng, params=None):
         super().__init__(memory, rng, params)
         self.field = SPL_2011
+        self._posts = tuple((post.x, post.y, post.colour, post.side) for post in self.field.goal_posts)
+        self._intersections = tuple((it.x, it.y, it.kind) for it in self.field.intersections)
+        self._lines = tuple((line.x1, line.y1, line.x2, line.y2) for line in self.field.lines)
 
     def _me(self, truth: GroundTruth, ident: RobotIdentity):
         for r in truth.robots:
@@ -178,97 +242,138 @@ class OraclePerception(Module):
         b = math.atan2(ry, rx)
         sd = max(p.distance_noise_min, p.distance_noise * d)
         sb = p.bearing_noise
-        dn = max(1.0, d + self.rng.normal(0.0, sd))
-        bn = b + self.rng.normal(0.0, sb)
+        gauss = self.rng.standard_normal
+        dn = max(1.0, d + (0.0 + sd * gauss()))
+        bn = b + (0.0 + sb * gauss())
         return dn * math.cos(bn), dn * math.sin(bn), dn, bn, sd, sb
 
     def update(self) -> None:
-        truth = self.memory.get(GroundTruth)
-        ident = self.memory.get(RobotIdentity)
-        sensors = self.memory.get(SensorReadings)
+        mem = self.memory
+        truth = mem.get(GroundTruth)
+        ident = mem.get(RobotIdentity)
+        sensors = mem.get(SensorReadings)
         me = self._me(truth, ident)
-        if me is None or me.fallen or not me.active or len(sensors.joint_angles) <= JOINT_INDEX["HeadPitch"]:
+        if me is None or me.fallen or not me.active or len(sensors.joint_angles) <= _HEAD_PITCH:
             for t in self.provides:
-                self.memory.set(t())
+                mem.set(t())
             return
         p = self.params
-        camera = self.memory.get(MotionCommand).camera or "top"  # the camera streaming this frame
-        yaw = sensors.joint_angles[JOINT_INDEX["HeadYaw"]]
-        pitch = sensors.joint_angles[JOINT_INDEX["HeadPitch"]]
-        h = sensors.torso_height
+        camera = mem.get(MotionCommand).camera or "top"  # the camera streaming this frame
+        joints = sensors.joint_angles
+        rays = camera_footprint_rays(joints[_HEAD_YAW], joints[_HEAD_PITCH], camera, sensors.torso_height)
         c, s = math.cos(-me.theta), math.sin(-me.theta)
+        mx, my = me.x, me.y
+        random = self.rng.random
+        noisy = _noise_model(p, self.rng.standard_normal)
+        fp_cache: dict[float | None, tuple] = {}
 
-        def rel(x: float, y: float) -> tuple[float, float]:
-            return _rot(x - me.x, y - me.y, c, s)
-
-        fp_cache: dict[float, list[tuple[float, float]]] = {}
-
-        def footprint(rng_mm: float) -> list[tuple[float, float]]:
-            if rng_mm not in fp_cache:
-                fp_cache[rng_mm] = camera_footprint_points(yaw, pitch, camera, h, rng_mm)
-            return fp_cache[rng_mm]
-
-        def chance(rate: float) -> bool:
-            return self.rng.random() < rate
+        def footprint(rng_mm: float) -> tuple:
+            # ranges that cut no ray share one polygon (the same points in the same order)
+            key = rng_mm if _cuts(rays, rng_mm) else None
+            got = fp_cache.get(key)
+            if got is None:
+                got = fp_cache[key] = _bounded_footprint(rays, rng_mm)
+            return got
 
         # ball
         ball = BallPercept()
-        bx, by = rel(truth.ball_x, truth.ball_y)
-        if inside(footprint(p.ball_range), bx, by) and chance(p.ball_rate):
-            x, y, d, b, sd, sb = self._noisy(bx, by)
+        dx, dy = truth.ball_x - mx, truth.ball_y - my
+        bx, by = c * dx - s * dy, s * dx + c * dy
+        poly, x0, x1, y0, y1 = footprint(p.ball_range)
+        if x0 <= bx <= x1 and y0 <= by <= y1 and inside(poly, bx, by) and random() < p.ball_rate:
+            x, y, d, b, sd, sb = noisy(bx, by)
             ball = BallPercept(seen=True, rel_x=x, rel_y=y, distance=d, bearing=b, distance_sigma=sd, bearing_sigma=sb, confidence=p.ball_rate)
-        self.memory.set(ball)
+        mem.set(ball)
 
         # goal posts
         posts = []
         by_colour: dict[str, list[GoalPostPercept]] = {}
-        for post in self.field.goal_posts:
-            px, py = rel(post.x, post.y)
-            if inside(footprint(p.post_range), px, py) and chance(p.post_rate):
-                x, y, d, b, sd, sb = self._noisy(px, py)
-                gp = GoalPostPercept(colour=post.colour, side="unknown", rel_x=x, rel_y=y, distance=d, bearing=b, distance_sigma=sd, bearing_sigma=sb)
+        poly, x0, x1, y0, y1 = footprint(p.post_range)
+        rate = p.post_rate
+        for fx, fy, colour, side in self._posts:
+            dx, dy = fx - mx, fy - my
+            px, py = c * dx - s * dy, s * dx + c * dy
+            if x0 <= px <= x1 and y0 <= py <= y1 and inside(poly, px, py) and random() < rate:
+                x, y, d, b, sd, sb = noisy(px, py)
+                gp = GoalPostPercept(colour=colour, side="unknown", rel_x=x, rel_y=y, distance=d, bearing=b, distance_sigma=sd, bearing_sigma=sb)
                 posts.append(gp)
-                by_colour.setdefault(post.colour, []).append((gp, post.side))
+                by_colour.setdefault(colour, []).append((gp, side))
         whole = ""
         for colour, seen in by_colour.items():
             if len(seen) == 2:
                 whole = colour
                 for gp, side in seen:
                     gp.side = side
-        self.memory.set(GoalPercept(posts=posts, whole_goal=whole))
+        mem.set(GoalPercept(posts=posts, whole_goal=whole))
 
         # field features
         feats = FieldFeaturePercept()
-        fp_i = footprint(p.intersection_range)
-        for it in self.field.intersections:
-            ix, iy = rel(it.x, it.y)
-            if inside(fp_i, ix, iy) and chance(p.intersection_rate):
-                x, y, d, b, sd, sb = self._noisy(ix, iy)
-                feats.intersections.append(IntersectionPercept(kind=it.kind, rel_x=x, rel_y=y, distance=d, bearing=b, distance_sigma=sd, bearing_sigma=sb))
-        fp_l = footprint(p.line_range)
-        for line in self.field.lines:
-            seg = clip_segment(fp_l, rel(line.x1, line.y1), rel(line.x2, line.y2))
+        found = feats.intersections
+        poly, x0, x1, y0, y1 = footprint(p.intersection_range)
+        rate = p.intersection_rate
+        for fx, fy, kind in self._intersections:
+            dx, dy = fx - mx, fy - my
+            ix, iy = c * dx - s * dy, s * dx + c * dy
+            if x0 <= ix <= x1 and y0 <= iy <= y1 and inside(poly, ix, iy) and random() < rate:
+                x, y, d, b, sd, sb = noisy(ix, iy)
+                found.append(IntersectionPercept(kind=kind, rel_x=x, rel_y=y, distance=d, bearing=b, distance_sigma=sd, bearing_sigma=sb))
+        poly, x0, x1, y0, y1 = footprint(p.line_range)
+        rate, min_length = p.line_rate, p.min_line_length
+        for ax, ay, bx2, by2 in self._lines:
+            dx, dy = ax - mx, ay - my
+            ux, uy = c * dx - s * dy, s * dx + c * dy
+            dx, dy = bx2 - mx, by2 - my
+            vx, vy = c * dx - s * dy, s * dx + c * dy
+            if (ux < x0 and vx < x0) or (ux > x1 and vx > x1) or (uy < y0 and vy < y0) or (uy > y1 and vy > y1):
+                continue  # wholly beyond one side of the footprint's box
+            seg = clip_segment(poly, (ux, uy), (vx, vy))
             if seg is None:
                 continue
-            (x1, y1), (x2, y2) = seg
-            if math.hypot(x2 - x1, y2 - y1) < p.min_line_length or not chance(p.line_rate):
+            (x1s, y1s), (x2s, y2s) = seg
+            if math.hypot(x2s - x1s, y2s - y1s) < min_length or not random() < rate:
                 continue
-            n1, n2 = self._noisy(x1, y1), self._noisy(x2, y2)
+            n1, n2 = noisy(x1s, y1s), noisy(x2s, y2s)
             feats.lines.append(FieldLinePercept(x1=n1[0], y1=n1[1], x2=n2[0], y2=n2[1], sigma=max(n1[4], n2[4])))
-        ccx, ccy = rel(0.0, 0.0)
-        if inside(footprint(p.circle_range), ccx, ccy) and chance(p.circle_rate):
-            x, y, d, b, sd, sb = self._noisy(ccx, ccy)
+        dx, dy = 0.0 - mx, 0.0 - my
+        ccx, ccy = c * dx - s * dy, s * dx + c * dy
+        poly, x0, x1, y0, y1 = footprint(p.circle_range)
+        if x0 <= ccx <= x1 and y0 <= ccy <= y1 and inside(poly, ccx, ccy) and random() < p.circle_rate:
+            x, y, d, b, sd, sb = noisy(ccx, ccy)
             feats.centre_circle_seen, feats.centre_circle_x, feats.centre_circle_y, feats.centre_circle_sigma = True, x, y, sd
-        self.memory.set(feats)
+        mem.set(feats)
 
         # robots
         seen_robots = []
-        fp_r = footprint(p.robot_range)
+        rate = p.robot_rate
+        poly = None
         for other in truth.robots:
             if other is me or not other.active:
                 continue
-            ox, oy = rel(other.x, other.y)
-            if inside(fp_r, ox, oy) and chance(p.robot_rate):
-                x, y, d, b, sd, sb = self._noisy(ox, oy)
+            if poly is None:
+                poly, x0, x1, y0, y1 = footprint(p.robot_range)
+            dx, dy = other.x - mx, other.y - my
+            ox, oy = c * dx - s * dy, s * dx + c * dy
+            if x0 <= ox <= x1 and y0 <= oy <= y1 and inside(poly, ox, oy) and random() < rate:
+                x, y, d, b, sd, sb = noisy(ox, oy)
                 seen_robots.append(SeenRobot(team=other.team, rel_x=x, rel_y=y, distance=d, bearing=b, distance_sigma=sd, bearing_sigma=sb))
-        self.memory.set(RobotPercept(robots=seen_robots))
+        mem.set(RobotPercept(robots=seen_robots))
+
+
+def _noise_model(p: OracleParams, gauss):
+    """`OraclePerception._noisy` with the parameters bound (the same draws and arithmetic)."""
+    dmin, drel, sb = p.distance_noise_min, p.distance_noise, p.bearing_noise
+    hypot, atan2, cos, sin = math.hypot, math.atan2, math.cos, math.sin
+
+    def noisy(rx: float, ry: float) -> tuple[float, float, float, float, float, float]:
+        d = hypot(rx, ry)
+        b = atan2(ry, rx)
+        sd = max(dmin, drel * d)
+        dn = max(1.0, d + (0.0 + sd * gauss()))
+        bn = b + (0.0 + sb * gauss())
+        return dn * cos(bn), dn * sin(bn), dn, bn, sd, sb
+
+    return noisy
+
+
+_HEAD_YAW = JOINT_INDEX["HeadYaw"]
+_HEAD_PITCH = JOINT_INDEX["HeadPitch"]
