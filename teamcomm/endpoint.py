@@ -111,6 +111,10 @@ class TeamEndpoint:
         self._order = itertools.count()
         self._immediate: list[TeamCommEvent] = []
         self._latest: dict[int, TeamMessageIn] = {}
+        self._latest_sorted: list[TeamMessageIn] = []
+        """`_latest` by player, as of the last change"""
+        self._oldest_latest = 0.0
+        """the earliest received_time in `_latest` (no teammate times out before it is too old)"""
         self.counters = {"sent": 0, "delivered": 0, "dropped": 0, "rejected": 0, "duplicated": 0, "corrupted": 0}
         self.last_wait_missing: dict[int, int] = {}
 
@@ -221,40 +225,44 @@ class TeamEndpoint:
             e.tick = tick
         self._immediate = []
         messages: list[TeamMessageIn] = []
+        robot = self.robot
         due = self._due
         while due and due[0][0] <= tick:
             due_tick, _, _, _, _, item = heapq.heappop(due)
             fate = item.fate
             sender = fate.sender
-            common = dict(side=RX, sender=sender, receiver=self.robot, sequence=item.sequence, copy=item.copy, tick=tick, send_tick=item.send_tick)
+            # positional: kind, side, reason, sender, receiver, sequence, copy, tick, send_tick, delivery_tick, size
+            seq, copy, send_tick = item.sequence, item.copy, item.send_tick
             if fate.drop is not None:
                 self.counters["dropped"] += 1
-                events.append(TeamCommEvent(kind=DROPPED, reason=fate.drop.value, delivery_tick=-1, **common))
+                events.append(TeamCommEvent(DROPPED, RX, fate.drop.value, sender, robot, seq, copy, tick, send_tick, -1, 0))
                 continue
             size = len(item.data)
-            if item.copy:
+            if copy:
                 self.counters["duplicated"] += 1
-                events.append(TeamCommEvent(kind=DUPLICATED, delivery_tick=due_tick, size=size, **common))
+                events.append(TeamCommEvent(DUPLICATED, RX, "", sender, robot, seq, copy, tick, send_tick, due_tick, size))
             data = item.data
             if item.flipped_bits:
                 self.counters["corrupted"] += 1
                 data = flip_bits(data, item.flipped_bits)
-                events.append(
-                    TeamCommEvent(kind=CORRUPTED, reason=_bits_reason(item.flipped_bits, size), delivery_tick=due_tick, size=size, **common)
-                )
+                events.append(TeamCommEvent(CORRUPTED, RX, _bits_reason(item.flipped_bits, size), sender, robot, seq, copy, tick, send_tick,
+                                            due_tick, size))
             msg, reason = self.decoder.decode(data, self.team, item.player, sim_time)
             if msg is None:
                 self.counters["rejected"] += 1
-                events.append(TeamCommEvent(kind=REJECTED, reason=reason.value if reason else "", delivery_tick=due_tick, size=size, **common))
+                events.append(TeamCommEvent(REJECTED, RX, reason.value if reason else "", sender, robot, seq, copy, tick, send_tick, due_tick, size))
                 continue
             self.counters["delivered"] += 1
             messages.append(msg)
             self._latest[item.player] = msg
-            events.append(TeamCommEvent(kind=DELIVERED, delivery_tick=due_tick, size=size, **common))
-        for p in [p for p, m in self._latest.items() if sim_time - m.received_time > self.teammate_timeout_s]:
-            del self._latest[p]
-        latest = [self._latest[p] for p in sorted(self._latest)]
-        return TeamMessagesIn(messages=messages, latest=latest), events
+            events.append(TeamCommEvent(DELIVERED, RX, "", sender, robot, seq, copy, tick, send_tick, due_tick, size))
+        if messages or (self._latest and sim_time - self._oldest_latest > self.teammate_timeout_s):
+            for p in [p for p, m in self._latest.items() if sim_time - m.received_time > self.teammate_timeout_s]:
+                del self._latest[p]
+            self._latest_sorted = [self._latest[p] for p in sorted(self._latest)]
+            self._oldest_latest = min((m.received_time for m in self._latest_sorted), default=0.0)
+        # nothing consumed and nobody timed out: the same teammates as last time (a new list)
+        return TeamMessagesIn(messages=messages, latest=list(self._latest_sorted)), events
 
     # -- lockstep ----------------------------------------------------------------------------------
     def arrived_seq(self, player: int) -> int:
@@ -310,14 +318,17 @@ def _bits_reason(bits: tuple[int, ...], size: int) -> str:
 
 def _fate_events(fate: Fate, side: str, tick: int, size: int) -> list[TeamCommEvent]:
     """The sender's view of one fate."""
-    common = dict(side=side, sender=fate.sender, receiver=fate.receiver, sequence=fate.sequence, tick=tick, send_tick=fate.send_tick, size=size)
+    # positional: kind, side, reason, sender, receiver, sequence, copy, tick, send_tick, delivery_tick, size
+    sender, receiver, seq, send_tick = fate.sender, fate.receiver, fate.sequence, fate.send_tick
     if fate.drop is not None:
-        return [TeamCommEvent(kind=DROPPED, reason=fate.drop.value, **common)]
+        return [TeamCommEvent(DROPPED, side, fate.drop.value, sender, receiver, seq, 0, tick, send_tick, -1, size)]
     out = []
     for d in fate.deliveries:
         if d.copy:
-            out.append(TeamCommEvent(kind=DUPLICATED, copy=d.copy, delivery_tick=d.delivery_tick, **common))
+            out.append(TeamCommEvent(DUPLICATED, side, "", sender, receiver, seq, d.copy, tick, send_tick, d.delivery_tick, size))
         if d.flipped_bits:
-            out.append(TeamCommEvent(kind=CORRUPTED, reason=_bits_reason(d.flipped_bits, size), copy=d.copy, delivery_tick=d.delivery_tick, **common))
-        out.append(TeamCommEvent(kind=DELIVERED, reason="reordered" if d.reordered else "", copy=d.copy, delivery_tick=d.delivery_tick, **common))
+            out.append(TeamCommEvent(CORRUPTED, side, _bits_reason(d.flipped_bits, size), sender, receiver, seq, d.copy, tick, send_tick,
+                                     d.delivery_tick, size))
+        out.append(TeamCommEvent(DELIVERED, side, "reordered" if d.reordered else "", sender, receiver, seq, d.copy, tick, send_tick,
+                                 d.delivery_tick, size))
     return out

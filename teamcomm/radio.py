@@ -250,6 +250,8 @@ class RadioConfig:
 
     def impairment(self, sender: str, receiver: str, send_time_ms: int) -> LinkImpairment:
         """Settings for a message on this link sent at this time (default, then matching rules in order)."""
+        if not self.rules:
+            return self.default
         active = tuple(r for r in self.rules if r.applies(sender, receiver, send_time_ms))
         return _resolve(self.default, active)
 
@@ -375,6 +377,7 @@ class Radio:
         self._chains: dict[tuple[str, str], _Chain] = {}
         self.stats: dict[tuple[str, str], LinkStats] = {}
         self._tick_us = config.tick_ms * 1000
+        self._links: dict[tuple[str, str], bytes] = {}
 
     def delivery_tick(self, send_tick: int, delay_us: int) -> int:
         return send_tick + max(1, -(-delay_us // self._tick_us))
@@ -457,7 +460,9 @@ class Radio:
             if send_time_ms <= chain.last_time_ms:
                 return []
             chain.last_sequence, chain.bad = 0, False
-        link = f"{sender}>{receiver}".encode()
+        link = self._links.get(key)
+        if link is None:
+            link = self._links[key] = f"{sender}>{receiver}".encode()
         out: list[Fate] = []
         gap = sequence - chain.last_sequence - 1
         if gap > MAX_STEPPED_GAP:
@@ -480,8 +485,11 @@ class Radio:
                 continue
             stats.delivered += 1
             stats.duplicated += len(f.deliveries) - 1
-            stats.corrupted += sum(1 for d in f.deliveries if d.flipped_bits)
-            stats.reordered += sum(1 for d in f.deliveries if d.reordered)
+            for d in f.deliveries:
+                if d.flipped_bits:
+                    stats.corrupted += 1
+                if d.reordered:
+                    stats.reordered += 1
         return out
 
     def stats_dict(self) -> dict[str, dict[str, Any]]:
