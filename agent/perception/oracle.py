@@ -266,6 +266,7 @@ class OraclePerception(Module):
         random = self.rng.random
         noisy = _noise_model(p, self.rng.standard_normal)
         fp_cache: dict[float | None, tuple] = {}
+        m = FOOTPRINT_MARGIN
 
         def footprint(rng_mm: float) -> tuple:
             # ranges that cut no ray share one polygon (the same points in the same order)
@@ -279,8 +280,13 @@ class OraclePerception(Module):
         ball = BallPercept()
         dx, dy = truth.ball_x - mx, truth.ball_y - my
         bx, by = c * dx - s * dy, s * dx + c * dy
-        poly, x0, x1, y0, y1 = footprint(p.ball_range)
-        if x0 <= bx <= x1 and y0 <= by <= y1 and inside(poly, bx, by) and random() < p.ball_rate:
+        # a footprint lies within its range: a point beyond it (and the margin) is out of view
+        if bx * bx + by * by <= (p.ball_range + m) ** 2:
+            poly, x0, x1, y0, y1 = footprint(p.ball_range)
+            seen = x0 <= bx <= x1 and y0 <= by <= y1 and inside(poly, bx, by) and random() < p.ball_rate
+        else:
+            seen = False
+        if seen:
             x, y, d, b, sd, sb = noisy(bx, by)
             ball = BallPercept(seen=True, rel_x=x, rel_y=y, distance=d, bearing=b, distance_sigma=sd, bearing_sigma=sb, confidence=p.ball_rate)
         mem.set(ball)
@@ -288,11 +294,15 @@ class OraclePerception(Module):
         # goal posts
         posts = []
         by_colour: dict[str, list[GoalPostPercept]] = {}
-        poly, x0, x1, y0, y1 = footprint(p.post_range)
-        rate = p.post_rate
+        rate, limit = p.post_rate, (p.post_range + m) ** 2
+        poly = None
         for fx, fy, colour, side in self._posts:
             dx, dy = fx - mx, fy - my
             px, py = c * dx - s * dy, s * dx + c * dy
+            if px * px + py * py > limit:
+                continue
+            if poly is None:
+                poly, x0, x1, y0, y1 = footprint(p.post_range)
             if x0 <= px <= x1 and y0 <= py <= y1 and inside(poly, px, py) and random() < rate:
                 x, y, d, b, sd, sb = noisy(px, py)
                 gp = GoalPostPercept(colour=colour, side="unknown", rel_x=x, rel_y=y, distance=d, bearing=b, distance_sigma=sd, bearing_sigma=sb)
@@ -336,23 +346,29 @@ class OraclePerception(Module):
             feats.lines.append(FieldLinePercept(x1=n1[0], y1=n1[1], x2=n2[0], y2=n2[1], sigma=max(n1[4], n2[4])))
         dx, dy = 0.0 - mx, 0.0 - my
         ccx, ccy = c * dx - s * dy, s * dx + c * dy
-        poly, x0, x1, y0, y1 = footprint(p.circle_range)
-        if x0 <= ccx <= x1 and y0 <= ccy <= y1 and inside(poly, ccx, ccy) and random() < p.circle_rate:
+        if ccx * ccx + ccy * ccy <= (p.circle_range + m) ** 2:
+            poly, x0, x1, y0, y1 = footprint(p.circle_range)
+            seen = x0 <= ccx <= x1 and y0 <= ccy <= y1 and inside(poly, ccx, ccy) and random() < p.circle_rate
+        else:
+            seen = False
+        if seen:
             x, y, d, b, sd, sb = noisy(ccx, ccy)
             feats.centre_circle_seen, feats.centre_circle_x, feats.centre_circle_y, feats.centre_circle_sigma = True, x, y, sd
         mem.set(feats)
 
         # robots
         seen_robots = []
-        rate = p.robot_rate
+        rate, limit = p.robot_rate, (p.robot_range + m) ** 2
         poly = None
         for other in truth.robots:
             if other is me or not other.active:
                 continue
-            if poly is None:
-                poly, x0, x1, y0, y1 = footprint(p.robot_range)
             dx, dy = other.x - mx, other.y - my
             ox, oy = c * dx - s * dy, s * dx + c * dy
+            if ox * ox + oy * oy > limit:
+                continue
+            if poly is None:
+                poly, x0, x1, y0, y1 = footprint(p.robot_range)
             if x0 <= ox <= x1 and y0 <= oy <= y1 and inside(poly, ox, oy) and random() < rate:
                 x, y, d, b, sd, sb = noisy(ox, oy)
                 seen_robots.append(SeenRobot(team=other.team, rel_x=x, rel_y=y, distance=d, bearing=b, distance_sigma=sd, bearing_sigma=sb))
