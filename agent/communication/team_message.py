@@ -7,10 +7,14 @@ or budget policy) and the team-comm layer encodes it.
 from __future__ import annotations
 
 import math
+from operator import attrgetter
 
 from agent.framework.module import COGNITION, Module
 from agent.memory.blocks import BallModel, BehaviourTrace, GameState, OpponentModel, RobotIdentity, RobotPose, SensorReadings, TeamMessageOut
 from spl.records import integer, quantity, record
+
+
+_age = attrgetter("age")
 
 
 @record
@@ -38,7 +42,9 @@ class TeamMessageComposer(Module):
         penalized = 0 < ident.player <= len(ti.penalties) and ti.penalties[ident.player - 1] != 0
         cov = pose.covariance if len(pose.covariance) == 9 else [0.0] * 9
         sigma = math.sqrt(max(0.0, 0.5 * (cov[0] + cov[4])))
-        recent = sorted((o for o in m.get(OpponentModel).opponents if o.age <= self.params.opponent_max_age), key=lambda o: o.age)
+        max_age = self.params.opponent_max_age
+        recent = [o for o in m.get(OpponentModel).opponents if o.age <= max_age]
+        recent.sort(key=_age)  # stable: equal ages keep the model's order
         m.set(TeamMessageOut(
             x=pose.x, y=pose.y, theta=pose.theta, pose_sigma=sigma,
             ball_x=ball.x, ball_y=ball.y, ball_vx=ball.vx, ball_vy=ball.vy,

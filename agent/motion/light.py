@@ -35,6 +35,8 @@ HEAD_YAW = JOINT_INDEX["HeadYaw"]
 HEAD_PITCH = JOINT_INDEX["HeadPitch"]
 YAW_LIMITS = JOINT_LIMITS["HeadYaw"]
 PITCH_LIMITS = JOINT_LIMITS["HeadPitch"]
+YAW_LO, YAW_HI = YAW_LIMITS
+PITCH_LO, PITCH_HI = PITCH_LIMITS
 
 
 def _clamp(v: float, lo: float, hi: float) -> float:
@@ -100,9 +102,9 @@ class LightMotion(Module):
         q = self.joints
         yaw, pitch = q[HEAD_YAW], q[HEAD_PITCH]
         step = HEAD_YAW_MAX_SPEED * dt
-        yaw += _clamp(_clamp(req.head_yaw, *YAW_LIMITS) - yaw, -step, step)
+        yaw += _clamp(_clamp(req.head_yaw, YAW_LO, YAW_HI) - yaw, -step, step)
         step = HEAD_PITCH_MAX_SPEED * dt
-        pitch += _clamp(_clamp(req.head_pitch, *PITCH_LIMITS) - pitch, -step, step)
+        pitch += _clamp(_clamp(req.head_pitch, PITCH_LO, PITCH_HI) - pitch, -step, step)
         if yaw != q[HEAD_YAW] or pitch != q[HEAD_PITCH]:
             q = self.joints = list(q)  # a new list: the previous command keeps its own
             q[HEAD_YAW], q[HEAD_PITCH] = yaw, pitch

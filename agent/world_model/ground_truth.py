@@ -31,8 +31,11 @@ class GroundTruthWorldModel(Module):
     def update(self) -> None:
         truth = self.memory.get(GroundTruth)
         ident = self.memory.get(RobotIdentity)
-        me = next((r for r in truth.robots if r.team == ident.team and r.player == ident.player), None)
-        if me is None:
+        team, player = ident.team, ident.player
+        for me in truth.robots:
+            if me.team == team and me.player == player:
+                break
+        else:
             return
         pv, hv, vv = self.params.position_variance, self.params.heading_variance, self.params.velocity_variance
         self.memory.set(RobotPose(x=me.x, y=me.y, theta=me.theta, covariance=[pv, 0, 0, 0, pv, 0, 0, 0, hv], valid=True, models=1))
@@ -42,5 +45,5 @@ class GroundTruthWorldModel(Module):
                                   rel_x=c * dx - s * dy, rel_y=s * dx + c * dy, covariance=[pv, 0, 0, pv], age=0.0, valid=True))
         self.memory.set(OpponentModel(opponents=[
             TrackedRobot(x=r.x, y=r.y, covariance=[pv, 0, 0, 0, 0, pv, 0, 0, 0, 0, vv, 0, 0, 0, 0, vv])
-            for r in truth.robots if r.team != ident.team and r.active and not r.penalized
+            for r in truth.robots if r.team != team and r.active and not r.penalized
         ]))
