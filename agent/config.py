@@ -42,7 +42,7 @@ from agent.parameters import (
     recorded_layer,
     values_layer,
 )
-from agent.perception.oracle import OraclePerception
+from agent.perception.oracle import OraclePerception, OracleRobotPerception
 from agent.vision.module import VisionPerception
 from agent.world_model.ground_truth import GroundTruthWorldModel
 from agent.world_model.simple import SimpleWorldModel
@@ -50,6 +50,7 @@ from agent.world_model.team_ball import TeamBallFusion
 
 REGISTRY: list[type[Module]] = [
     OraclePerception,
+    OracleRobotPerception,
     CameraMatrixProvider,
     VisionPerception,
     SimpleWorldModel,

@@ -357,22 +357,80 @@ class OraclePerception(Module):
         mem.set(feats)
 
         # robots
-        seen_robots = []
-        rate, limit = p.robot_rate, (p.robot_range + m) ** 2
-        poly = None
-        for other in truth.robots:
-            if other is me or not other.active:
-                continue
-            dx, dy = other.x - mx, other.y - my
-            ox, oy = c * dx - s * dy, s * dx + c * dy
-            if ox * ox + oy * oy > limit:
-                continue
-            if poly is None:
-                poly, x0, x1, y0, y1 = footprint(p.robot_range)
-            if x0 <= ox <= x1 and y0 <= oy <= y1 and inside(poly, ox, oy) and random() < rate:
-                x, y, d, b, sd, sb = noisy(ox, oy)
-                seen_robots.append(SeenRobot(team=other.team, rel_x=x, rel_y=y, distance=d, bearing=b, distance_sigma=sd, bearing_sigma=sb))
-        mem.set(RobotPercept(robots=seen_robots))
+        mem.set(RobotPercept(robots=_seen_robots(truth, me, c, s, p, footprint, random, noisy)))
+
+
+def _seen_robots(truth: GroundTruth, me, c: float, s: float, p, footprint, random, noisy) -> list[SeenRobot]:
+    """The other active robots in the robot range's footprint that pass the recognition draw, with noise."""
+    mx, my = me.x, me.y
+    seen = []
+    rate, limit = p.robot_rate, (p.robot_range + FOOTPRINT_MARGIN) ** 2
+    poly = None
+    for other in truth.robots:
+        if other is me or not other.active:
+            continue
+        dx, dy = other.x - mx, other.y - my
+        ox, oy = c * dx - s * dy, s * dx + c * dy
+        if ox * ox + oy * oy > limit:
+            continue
+        if poly is None:
+            poly, x0, x1, y0, y1 = footprint(p.robot_range)
+        if x0 <= ox <= x1 and y0 <= oy <= y1 and inside(poly, ox, oy) and random() < rate:
+            x, y, d, b, sd, sb = noisy(ox, oy)
+            seen.append(SeenRobot(team=other.team, rel_x=x, rel_y=y, distance=d, bearing=b, distance_sigma=sd, bearing_sigma=sb))
+    return seen
+
+
+@record
+class OracleRobotParams:
+    """The robot part of the oracle's noise model (`OracleParams`' robot and noise fields, same defaults)."""
+
+    robot_range: float = quantity(4000.0, "mm", "farthest robot seen")
+    robot_rate: float = quantity(0.6, "", "probability that a robot in view is seen")
+    distance_noise: float = quantity(0.06, "", "standard deviation of distances relative to the distance")
+    distance_noise_min: float = quantity(15.0, "mm", "smallest standard deviation of distances")
+    bearing_noise: float = quantity(math.radians(2.0), "rad", "standard deviation of bearings")
+
+
+class OracleRobotPerception(Module):
+    """The oracle's robot percepts alone, for configurations that read no other percept.
+
+    With the ground-truth world model (headless behaviour games) the only percept any module reads
+    is `RobotPercept` (the soccer behaviour's obstacles): ball, goal and field features would be
+    computed and never read. This provider sees robots exactly as `OraclePerception` does (the same
+    footprint, range, recognition rate and noise); its random draws are the robots' only.
+    """
+
+    requires = (GroundTruth, RobotIdentity, FrameInfo, SensorReadings)
+    uses = (MotionCommand,)
+    provides = (RobotPercept,)
+    thread = COGNITION
+    Params = OracleRobotParams
+
+    def update(self) -> None:
+        mem = self.memory
+        truth = mem.get(GroundTruth)
+        ident = mem.get(RobotIdentity)
+        sensors = mem.get(SensorReadings)
+        me = None
+        for r in truth.robots:
+            if r.team == ident.team and r.player == ident.player:
+                me = r
+                break
+        if me is None or me.fallen or not me.active or len(sensors.joint_angles) <= _HEAD_PITCH:
+            mem.set(RobotPercept())
+            return
+        p = self.params
+        camera = mem.get(MotionCommand).camera or "top"
+        joints = sensors.joint_angles
+        rays = camera_footprint_rays(joints[_HEAD_YAW], joints[_HEAD_PITCH], camera, sensors.torso_height)
+        c, s = math.cos(-me.theta), math.sin(-me.theta)
+
+        def footprint(rng_mm: float) -> tuple:
+            return _bounded_footprint(rays, rng_mm)
+
+        noisy = _noise_model(p, self.rng.standard_normal)
+        mem.set(RobotPercept(robots=_seen_robots(truth, me, c, s, p, footprint, self.rng.random, noisy)))
 
 
 def _noise_model(p: OracleParams, gauss):

@@ -87,10 +87,16 @@ class GameSettings:
 
 
 def default_config(world_model: str = "ground_truth") -> AgentConfig:
-    """The headless game's configuration: the match's modules, light motion, oracle percepts unless ground truth."""
+    """The headless game's configuration: the match's modules, light motion, oracle percepts.
+
+    With the ground-truth world model no module reads the ball, goal or field-feature percepts
+    (only the soccer behaviour reads `RobotPercept`, for obstacles), so the oracle's robot
+    percepts alone are provided (`oracle_robots`); a behaviour that read another percept would
+    be refused at start-up for want of its provider."""
     if world_model not in WORLD_MODELS:
         raise ValueError(f"unknown world model {world_model!r} (choose from {', '.join(WORLD_MODELS)})")
-    return AgentConfig(perception="oracle", world_model=world_model, motion="light")
+    perception = "oracle_robots" if world_model == "ground_truth" else "oracle"
+    return AgentConfig(perception=perception, world_model=world_model, motion="light")
 
 
 @dataclass
