@@ -37,7 +37,7 @@ def test_vision_and_ukf_match_sees_the_ball_where_it_is(spl_match, tmp_path):
     venue_path = tmp_path / "venue.npy"
     ColourTable(venue).save(venue_path)
     s = match(spl_match, agents="blue-4,blue-2,red-1", perception="vision", world_model="ukf", halves=1, half_seconds=15,
-              ready_seconds=5, seed=9, agent_param=[f"red-1:VisionPerception.colortable={venue_path}"])
+              ready_seconds=5, seed=9, log_raw_images=True, agent_param=[f"red-1:VisionPerception.colortable={venue_path}"])
     # every robot's log holds the table it saw with
     for agent, table in (("blue-4", shipped), ("blue-2", shipped), ("red-1", ColourTable(venue))):
         attached = ColourTable.from_bytes(read_attachments(s["logs"][agent])[COLOUR_TABLE_ATTACHMENT])
