@@ -36,6 +36,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--listen", action="append", default=[])
     p.add_argument("--start-timeout", type=float, default=60.0)
     p.add_argument("--command-timeout", type=float, default=30.0)
+    p.add_argument("--resend-seconds", type=float, default=2.0,
+                   help="lockstep: s without an agent's answer before its tick's frames are sent again")
     p.add_argument("--referee-config", default=DEFAULT_REFEREE_CONFIG, help="the penalty rules' thresholds (default config/referee.toml)")
     p.add_argument("--external-gc", action="store_true", help="follow a GameController broadcasting on UDP instead of ours")
     p.add_argument("--udp-port", type=int, default=GAMECONTROLLER_DATA_PORT, help="with --external-gc: where its packets arrive")
@@ -64,7 +66,7 @@ def command(argv: list[str]) -> int:
     os.makedirs(out_dir, exist_ok=True)
     install_shutdown()
     config = ServerConfig(match_id=args.match_id, seed=args.seed, mode=args.mode, agents=agents,
-                          start_timeout=args.start_timeout, command_timeout=args.command_timeout, out_dir=out_dir,
+                          start_timeout=args.start_timeout, command_timeout=args.command_timeout, resend_seconds=args.resend_seconds, out_dir=out_dir,
                           referee=referee, external_gc=args.external_gc, udp_port=args.udp_port, team_numbers=team_numbers, halves=args.halves)
     recorder = Recorder(os.path.join(out_dir, "field.mcap"), prefix="/field", metadata={
         "match_id": args.match_id, "seed": args.seed, "mode": args.mode, "agents": ",".join(agents), "software_version": __version__})

@@ -54,6 +54,10 @@ class ServerConfig:
     """s to wait for every participant before kick-off."""
     command_timeout: float = 30.0
     """s a live agent may take to answer one tick before it is dropped."""
+    resend_seconds: float = 2.0
+    """s (wall clock) after which a lockstep tick's frames go again to the agents that have not
+    answered: a frame lost while a new subscriber's route was still being set up does not stall
+    the match until the agent is dropped (agents answer a repeated tick with the same command)."""
     readmit: bool = True
     """Let an agent that left come back (its process was restarted)."""
     max_sim_seconds: float = 7200.0
@@ -108,6 +112,10 @@ class FieldServer:
         self.events_pending: list[RefereeEvent] = []
         self.frames_sent: dict[str, int] = {a: 0 for a in config.agents}
         self.frames_answered: dict[str, int] = {a: 0 for a in config.agents}
+        self.frames_resent = 0
+        """Frames sent again because an agent had not answered its tick (lockstep)."""
+        self._last_truth: bytes | None = None
+        self._last_frames: dict[str, bytes] = {}
         self.team_sequences: dict[str, int] = {a: 0 for a in config.agents}
         self.ball_hash = hashlib.sha256()
         self.wall_start = 0.0
@@ -304,19 +312,27 @@ class FieldServer:
         lockstep = self.config.mode == "lockstep"
         decoded: dict[str, CommandFrame] = {}
         if lockstep:
-            self.waker.watch(self.config.command_timeout, self._wake_key, self._wake_command)
+            resend = min(self.config.resend_seconds, self.config.command_timeout)
+            self.waker.watch(resend, self._wake_key, self._wake_command)
             started = time.monotonic()
+            resent = 0
             while True:
                 with self.cv:
                     alive = set(self.alive)
                 waiting = [a for a in self.active if a not in decoded and agent_role(*_split(a)) in alive]
                 if not waiting:
                     break
-                if self._take_command(self.command_sub.recv(), decoded) and time.monotonic() - started >= self.config.command_timeout:
+                if not self._take_command(self.command_sub.recv(), decoded):
+                    continue
+                waited = time.monotonic() - started
+                if waited >= self.config.command_timeout:
                     # alive but silent for the whole timeout: treated as crashed
                     for a in waiting:
                         if a not in decoded:
                             self._drop_agent(a)
+                elif waited >= resend * (resent + 1):
+                    resent += 1
+                    self._resend_frames([a for a in waiting if a not in decoded])
             self.waker.progress()
         else:
             while True:
@@ -358,15 +374,30 @@ class FieldServer:
             # the truth is what cognition-rate providers (oracle, renderer) need: one per camera frame
             truth = self.world.truth()
             frame = TruthFrame(tick=self.tick, truth=truth)
-            self.truth_pub.put(pack(frame))
+            self._last_truth = pack(frame)
+            self.truth_pub.put(self._last_truth)
             self.recorder.write("/truth", frame, t)
+        else:
+            self._last_truth = None
         for a in self.active:
             team = a.split("-")[0]
             seqs = [self.team_sequences.get(f"{team}-{p}", 0) for p in (1, 2, 3, 4)]
             sf = SensorFrame(tick=self.tick, sim_time=t, camera_frame=cam, camera_index=idx, sensors=self.world.sensors(a),
                              gc_sequence=self.gc_sequence, team_sequences=seqs)
-            self.sensor_pubs[a].put(pack(sf))
+            data = pack(sf)
+            self._last_frames[a] = data
+            self.sensor_pubs[a].put(data)
             self.frames_sent[a] += 1
+
+    def _resend_frames(self, agents: list[str]) -> None:
+        """The current tick's truth and sensor frames again, for agents that have not answered."""
+        self.frames_resent += len(agents)
+        if self._last_truth is not None:
+            self.truth_pub.put(self._last_truth)
+        for a in agents:
+            data = self._last_frames.get(a)
+            if data is not None:
+                self.sensor_pubs[a].put(data)
 
     def _readmit(self) -> None:
         """A dropped agent whose process is back (restarted) re-enters from its sideline."""
@@ -439,7 +470,7 @@ class FieldServer:
         return {
             "ticks": self.tick, "sim_seconds": round(self.world.sim_time, 3), "wall_seconds": round(wall, 3),
             "goals": self.officials.goals, "ball_trajectory_sha256": self.ball_hash.hexdigest(),
-            "frames_sent": self.frames_sent, "frames_answered": self.frames_answered,
+            "frames_sent": self.frames_sent, "frames_answered": self.frames_answered, "frames_resent": self.frames_resent,
             "falls": {k: r.falls for k, r in self.world.robots.items()}, "lost_agents": self.lost, "readmitted_agents": self.readmitted, "game_over": self.game_over,
             "penalties": {k: dict(sorted(v.items())) for k, v in self.officials.penalty_counts.items()}, "penalty_calls": self.officials.penalty_calls,
             "score": {t.team: t.score for t in self.game.teams}, "team_messages": dict(self.team_sent),

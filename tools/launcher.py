@@ -90,6 +90,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--match-id", default=None, help="default: derived from the seed and the time")
     p.add_argument("--port", type=int, default=0, help="loopback port of the field server (default: a free one)")
     p.add_argument("--start-timeout", type=float, default=90.0, help="s to wait for every process before kick-off")
+    p.add_argument("--resend-seconds", type=positive_float, default=2.0,
+                   help="lockstep: s (wall clock) without an agent's answer before the field server sends its tick again")
     p.add_argument("--json", action="store_true", help="print only one JSON summary object on stdout")
     p.add_argument("--live", nargs="?", type=int, const=DEFAULT_LIVE_PORT, default=None, metavar="PORT",
                    help=f"serve the match live over the Foxglove WebSocket protocol on 127.0.0.1:PORT (default {DEFAULT_LIVE_PORT})")
@@ -212,7 +214,7 @@ class Launcher:
         common = ["--match-id", self.match_id, "--out", self.run_dir]
         write_json_atomic(os.path.join(self.run_dir, "bus.json"), {"endpoint": endpoint, "match_id": self.match_id})
         fs_argv = ["field-server", *common, "--seed", str(a.seed), "--mode", a.mode, "--listen", endpoint,
-                   "--agents", ",".join(self.agents), "--start-timeout", str(a.start_timeout), "--referee-config", a.referee_config,
+                   "--agents", ",".join(self.agents), "--start-timeout", str(a.start_timeout), "--resend-seconds", str(a.resend_seconds), "--referee-config", a.referee_config,
                    "--team-numbers", a.team_numbers]
         if a.live is not None:
             fs_argv += ["--live"]

@@ -178,6 +178,8 @@ class SimulatorInterface:
         decides, by its policy, what to write."""
         self.game_state = GameState()
         self.last_tick = -1
+        self.last_command: CommandFrame | None = None
+        """The answer to `last_tick`, sent again when the field server repeats that tick."""
         self.skipped_frames = 0
         self.camera_name = "top"
         self.team_ready = team is None
@@ -329,6 +331,11 @@ class SimulatorInterface:
         frame = self._next_frame()
         if frame is None:
             return False
+        if frame.tick <= self.last_tick and self.mode == "lockstep":
+            # the field server sent a tick again (it had no answer yet): the same answer again
+            if frame.tick == self.last_tick and self.last_command is not None:
+                self.link.send(self.last_command)
+            return True
         if self.last_tick < 0 and frame.tick > 0:
             self.joined_late = True
         mem = self.runtime.memory
@@ -358,7 +365,8 @@ class SimulatorInterface:
             if mem.has(TeamMessageOut):
                 self._log_team_events(self.team.send(mem.get(TeamMessageOut), frame.tick, frame.sim_time), frame.sim_time)
             team_seq = self.team.last_sent_seq
-        self.link.send(CommandFrame(tick=frame.tick, command=cmd, team_sequence=team_seq))
+        self.last_command = CommandFrame(tick=frame.tick, command=cmd, team_sequence=team_seq)
+        self.link.send(self.last_command)
         if frame.tick % STATUS_PERIOD_TICKS == 0:
             self._status(frame)
         self.last_tick = frame.tick

@@ -1,5 +1,8 @@
 """Whole matches across real processes (field server, game controller, agents over Zenoh)."""
 
+import json
+import os
+
 import pytest
 from mcap.reader import make_reader
 
@@ -164,3 +167,15 @@ def test_the_full_stack_is_deterministic_too(spl_match):
     pa = [(t, p.seen, p.rel_x, p.rel_y) for t, p in read_records(a["logs"]["red-4"], "BallPercept")]
     pb = [(t, p.seen, p.rel_x, p.rel_y) for t, p in read_records(b["logs"]["red-4"], "BallPercept")]
     assert pa == pb and any(seen for _, seen, _, _ in pa)
+
+
+def test_ticks_sent_again_change_nothing(spl_match, tmp_path):
+    # every tick an agent has not answered within 10 ms goes again (truth and sensor frame): the
+    # agents answer a repeated tick with the same command, and the game is the same
+    plain = match(spl_match, 5, agents="blue-4,red-2", halves=1, half_seconds=8, ready_seconds=3)
+    resent = match(spl_match, 5, agents="blue-4,red-2", halves=1, half_seconds=8, ready_seconds=3, resend_seconds=0.01)
+    assert resent["game_over"] and plain["game_over"]
+    assert resent["ball_trajectory_sha256"] == plain["ball_trajectory_sha256"]
+    assert deterministic_part(resent) == deterministic_part(plain)
+    field = json.load(open(os.path.join(os.path.dirname(resent["logs"]["field"]), "field.summary.json")))
+    assert field["frames_resent"] > 0
