@@ -7,7 +7,7 @@ these in its config folder; sweeps try values of them.
 
 from __future__ import annotations
 
-from spl.records import quantity, record
+from spl.records import flag, quantity, record
 
 
 @record
@@ -52,10 +52,23 @@ class SoccerParams:
     kick_reach_y_max: float = quantity(105.0, "mm", "largest ball offset to the side the kick engine reaches")
     kick_angle_inside: float = quantity(30.0, "deg", "largest kick angle to the inside of the kicking leg")
     kick_angle_outside: float = quantity(5.0, "deg", "largest kick angle to the outside of the kicking leg")
+    align_gain: float = quantity(1.2, "1/s", "walk speed per mm of ball-to-kick-spot error while stepping the ball onto the foot (sideways x1.25)")
+    align_max_vx: float = quantity(120.0, "mm/s", "fastest forward step onto the ball")
+    align_max_vy: float = quantity(60.0, "mm/s", "fastest sideways step onto the ball")
     approach_timeout: float = quantity(8.0, "s", "after circling this long the short kick is taken")
     dribble_opponent_distance: float = quantity(450.0, "mm", "with no valid kick and an opponent this close to the ball, dribble")
     dribble_clearance: float = quantity(350.0, "mm", "dribble only where no opponent is this close to the path ahead")
-    dribble_speed: float = quantity(150.0, "mm/s", "walk speed through the ball when dribbling")
+    dribble_speed: float = quantity(200.0, "mm/s", "walk speed through the ball when dribbling")
+    dribble_over_short_kick: bool = flag(True, "dribble instead of the short kick when a dribble line is free")
+    dribble_max_turn: float = quantity(35.0, "deg", "dribble lines are at most this far off the robot's heading")
+    dribble_goal_angle: float = quantity(45.0, "deg", "dribble lines are at most this far off the goal direction")
+    dribble_ball_bearing: float = quantity(40.0, "deg", "dribble only with the ball at most this far off the robot's front")
+    dribble_look_ahead: float = quantity(600.0, "mm", "length of the dribble line checked for opponents")
+    dribble_burst: float = quantity(2.0, "s", "longest dribble without a pause (ball holding: 3 s of contact while walking)")
+    dribble_pause: float = quantity(0.5, "s", "the pause that breaks the contact")
+    quick_kick_opponent_distance: float = quantity(300.0, "mm", "with no valid kick and an opponent this close to the ball, the first kick no opponent blocks")
+    quick_kick_goal_angle: float = quantity(60.0, "deg", "a quick kick goes at most this far off the goal direction")
+    dribble_stop_distance: float = quantity(220.0, "mm", "near the ball the robot does not walk towards an opponent nearer than this")
     # ---- positions
     supporter_back: float = quantity(900.0, "mm", "the supporter stays this far behind the ball")
     supporter_side: float = quantity(900.0, "mm", "... and this far to the side, towards the field's centre")

@@ -107,6 +107,8 @@ def walk_to(ctx: Context, x: float, y: float, theta: float | None, speed: float 
         vx *= 0.3  # turn first, then walk
     if avoid != "none":
         vx, vy = _avoid(ctx, vx, vy, teammates_only=avoid == "teammates")
+        if avoid == "teammates":
+            vx, vy = _no_push(ctx, ctx.soccer, vx, vy)
     req = ctx.request
     req.walk_vx, req.walk_vy = _clamp(vx, -WALK_MAX_VX, WALK_MAX_VX), _clamp(vy, -WALK_MAX_VY, WALK_MAX_VY)
     req.walk_omega = _clamp(1.5 * face, -WALK_MAX_OMEGA, WALK_MAX_OMEGA)
@@ -140,6 +142,25 @@ def _avoid(ctx: Context, vx: float, vy: float, teammates_only: bool = False) -> 
         # straight ahead: step to the side it is not on
         side = -math.copysign(1.0, oy) if oy != 0.0 else 1.0
         vy += push * WALK_MAX_VY * (uy if abs(uy) > 0.2 else 0.6 * side)
+    return vx, vy
+
+
+def _no_push(ctx: Context, s: "Soccer", vx: float, vy: float) -> tuple[float, float]:
+    """Remove the part of the walk that goes towards an opponent nearer than `dribble_stop_distance`
+    (walking into it would push it: a penalty, and both may fall)."""
+    pose = ctx.pose
+    me = (pose.x, pose.y, pose.theta)
+    stop = s.params.dribble_stop_distance
+    for o in s.obstacles:
+        if o.teammate or abs(o.x - pose.x) > stop or abs(o.y - pose.y) > stop:
+            continue
+        ox, oy = to_relative(me, o.x, o.y)
+        d = math.hypot(ox, oy)
+        if 1.0 < d < stop:
+            toward = (vx * ox + vy * oy) / d
+            if toward > 0.0:
+                vx -= toward * ox / d
+                vy -= toward * oy / d
     return vx, vy
 
 
@@ -274,6 +295,8 @@ class ApproachAndKick(Task):
         self.phase = "approach"
         self.wait = 0
         self.started = None
+        self.dribble_since: float | None = None
+        self.pause_until = -1.0
 
     def state_vars(self):
         return {"phase": self.phase}
@@ -332,25 +355,40 @@ class ApproachAndKick(Task):
         chosen = next((v for v in verdicts if v.valid), None)
         req = ctx.request
         ball = ctx.ball
-        opponent_at_ball = any(math.hypot(ox - a_ball[0], oy - a_ball[1]) < p.dribble_opponent_distance for ox, oy in s.opponents_a)
         timed_out = t - self.started > p.approach_timeout
+        far_enough = chosen is not None and (chosen.kick.distance > p.short_distance or region.scores(a_ball, chosen.end))
+        if not far_enough:
+            # no kick longer than the short one: carry the ball on at walking speed instead, along the
+            # free line nearest the goal direction (a short kick stands 2.6 s for 0.85 m)
+            line = self._dribble_line(ctx, s, region, kicks[0].heading, a_ball, a_theta)
+            if line is not None and (chosen is None or p.dribble_over_short_kick):
+                why = "no valid kick" if chosen is None else f"only {chosen.kick.name} valid"
+                s.kick_choice = "dribble"
+                if self.dribble_since is None:
+                    self.dribble_since = t
+                if t < self.pause_until:
+                    # the ball touching a walking robot for 3 s is ball holding: break the contact
+                    req.walk_vx = req.walk_vy = req.walk_omega = 0.0
+                    s.kick_reason = f"{why}: dribble paused (ball holding rule)"
+                else:
+                    if t - self.dribble_since > p.dribble_burst:
+                        self.pause_until, self.dribble_since = t + p.dribble_pause, t + p.dribble_pause
+                    self._dribble(ctx, s, line, a_theta)
+                    s.kick_reason = f"{why}: dribble {math.degrees(wrap_angle(line - kicks[0].heading)):.0f} deg off the goal line"
+                self.phase = "dribble"
+                return True
+        self.dribble_since = None
+        if chosen is None and any(math.hypot(ox - a_ball[0], oy - a_ball[1]) < p.quick_kick_opponent_distance
+                                  for ox, oy in s.opponents_a):
+            # an opponent at the ball and nothing valid: no time to circle; the first kick that no
+            # opponent stands in the way of and that stays on the field and away from the own goal
+            chosen = self._quick_kick(region, doable, a_ball, kicks[0].heading)
+            if chosen is not None:
+                s.kick_reason = "quick kick: opponent at the ball"
         if chosen is None and timed_out:
             short = next(k for k in kicks if k.name == "short_straight")
             chosen = KickVerdict(short, end_point(a_ball, short.heading, short.distance), False, "fallback")
             s.kick_reason = "approach timed out: the short kick"
-        if opponent_at_ball and chosen is None:
-            # no valid kick and an opponent at the ball: no time to circle for one; push the ball on
-            # along a free line towards the goal
-            goal_dir = kicks[0].heading
-            ahead = end_point(a_ball, a_theta, 600.0)
-            free = all(segment_distance((ox, oy), a_ball, ahead) > p.dribble_clearance for ox, oy in s.opponents_a)
-            if free and abs(wrap_angle(goal_dir - a_theta)) < math.radians(35.0) and region.shape(a_ball, ahead).valid:
-                req.walk_vx = p.dribble_speed
-                req.walk_vy = _clamp(1.5 * ball.rel_y, -WALK_MAX_VY, WALK_MAX_VY)
-                req.walk_omega = _clamp(1.2 * wrap_angle(goal_dir - a_theta), -0.5, 0.5)
-                s.kick_choice, s.kick_reason = "dribble", "opponent at the ball"
-                self.phase = "dribble"
-                return True
         if chosen is None:
             # no valid kick from here: keep circling towards the goal direction
             return False
@@ -376,11 +414,72 @@ class ApproachAndKick(Task):
             return True
         # a valid kick exists: step the ball onto the kicking foot without turning away
         ex, ey = ball.rel_x - p.kick_spot_x, ball.rel_y - side * p.kick_spot_y
-        req.walk_vx = _clamp(1.2 * ex, -60.0, 120.0)
-        req.walk_vy = _clamp(1.5 * ey, -60.0, 60.0)
+        vx, vy = _no_push(ctx, s, _clamp(p.align_gain * ex, -60.0, p.align_max_vx), _clamp(p.align_gain * 1.25 * ey, -p.align_max_vy, p.align_max_vy))
+        req.walk_vx, req.walk_vy = vx, vy
         req.walk_omega = 0.0
-        s.kick_reason = f"aligning for {chosen.kick.name}"
+        s.kick_reason = f"aligning for {chosen.kick.name}" + (f" ({s.kick_reason})" if s.kick_reason else "")
         return True
+
+    def _quick_kick(self, region: KickRegion, kicks, a_ball, goal_dir: float) -> KickVerdict | None:
+        """The first kick whose intended line no opponent blocks, that ends on the field (out of the
+        sideline strips) or scores, at most `quick_kick_goal_angle` off the goal direction and away
+        from the own goal (the heading extremes are not checked: no time to line up)."""
+        p = region.p
+        for k in kicks:
+            end = end_point(a_ball, k.heading, k.distance)
+            if not region.scores(a_ball, end) and (
+                    abs(wrap_angle(k.heading - goal_dir)) > math.radians(p.quick_kick_goal_angle)
+                    or math.hypot(end[0] + region.goal_x, end[1]) <= p.own_goal_radius
+                    or abs(end[1]) > region.field.half_width - p.edge_buffer or end[0] >= region.goal_x):
+                continue
+            if region.blocked_by(a_ball, end) is None:
+                return KickVerdict(k, end, False, "quick")
+        return None
+
+    def _dribble_line(self, ctx, s: Soccer, region: KickRegion, goal_dir: float, a_ball, a_theta) -> float | None:
+        """The dribble direction (attack frame): of the lines within `dribble_max_turn` of the robot's
+        heading, the one nearest the goal direction that no opponent stands near and that keeps the
+        ball on the field; None when the ball is not in front of the robot or no line is free."""
+        p = s.params
+        ball = ctx.ball
+        if ball.rel_x <= 0.0 or abs(math.atan2(ball.rel_y, ball.rel_x)) > math.radians(p.dribble_ball_bearing):
+            return None
+        turn = math.radians(p.dribble_max_turn)
+        want = wrap_angle(goal_dir - a_theta)
+        first = _clamp(want, -turn, turn)
+        candidates = [first] + sorted((k * turn / 2.0 for k in (-2, -1, 0, 1, 2)), key=lambda e: abs(e - want))
+        half_width = region.field.half_width - 0.5 * p.edge_buffer
+        off_goal = math.radians(p.dribble_goal_angle)
+        for e in candidates:
+            heading = a_theta + e
+            if abs(wrap_angle(heading - goal_dir)) > off_goal:
+                continue
+            ahead = end_point(a_ball, heading, p.dribble_look_ahead)
+            if ahead[0] <= a_ball[0] - 100.0 or abs(ahead[1]) > half_width:
+                continue
+            if ahead[0] >= region.goal_x and abs(ahead[1]) > region.post_y and not region.scores(a_ball, ahead):
+                continue
+            if all(segment_distance(o, a_ball, ahead) > p.dribble_clearance for o in s.opponents_a):
+                return wrap_angle(heading)
+        return None
+
+    def _dribble(self, ctx, s: Soccer, line: float, a_theta: float) -> None:
+        """Walk the ball along `line` (attack frame): keep it centred in front and turn onto the line;
+        never walk into an opponent (that would push it)."""
+        p = s.params
+        ball = ctx.ball
+        req = ctx.request
+        e = wrap_angle(line - a_theta)
+        c, sn = math.cos(e), math.sin(e)
+        across = -ball.rel_x * sn + ball.rel_y * c  # the ball's offset from the robot's line along `line`
+        along_speed = p.dribble_speed * (1.0 if abs(across) < 50.0 else 0.5)
+        across_speed = _clamp(2.0 * across, -WALK_MAX_VY, WALK_MAX_VY)
+        vx = along_speed * c - across_speed * sn
+        vy = along_speed * sn + across_speed * c
+        vx, vy = _no_push(ctx, s, *_avoid(ctx, vx, vy, teammates_only=True))
+        req.walk_vx = _clamp(vx, -WALK_MAX_VX, WALK_MAX_VX)
+        req.walk_vy = _clamp(vy, -WALK_MAX_VY, WALK_MAX_VY)
+        req.walk_omega = _clamp(1.5 * e, -0.6, 0.6)
 
     # ---- on the way
     def _approach(self, ctx, s: Soccer, a_ball, a_robot, aim: float) -> None:

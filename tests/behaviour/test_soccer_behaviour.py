@@ -130,3 +130,79 @@ def test_a_field_player_does_not_enter_its_own_penalty_area_for_the_ball():
     assert trace.role == "chaser"
     goto = [line for line in trace.lines if "GoToPosition" in line]
     assert goto and "x=-2.15e+03" in goto[0]
+
+
+def test_with_only_the_short_kick_valid_it_carries_the_ball_on_instead():
+    # opponents across the field 1.3 m ahead: long and medium kicks are blocked, the short one is not
+    wall = [(1500.0, 300.0 * k) for k in range(-6, 7)]
+    m = memory(pose=(0.0, -60.0, 0.0), ball=(165.0, 0.0), opponents=wall)
+    req, trace = run(m)
+    assert [k.name for k in trace.kicks if k.valid] == ["short_straight"]
+    assert trace.kick_choice == "dribble" and "only short_straight valid" in trace.kick_reason
+    assert not req.kick and req.walk_vx > 150.0
+
+
+def test_a_team_that_prefers_the_short_kick_to_dribbling_takes_it():
+    from agent.behaviour.parameters import SoccerParams
+
+    wall = [(1500.0, 300.0 * k) for k in range(-6, 7)]
+    m = memory(pose=(0.0, -60.0, 0.0), ball=(165.0, 0.0), opponents=wall)
+    ball = TeamBallFusion(m, np.random.default_rng(0))
+    b = SoccerBehaviour(m, np.random.default_rng(0), params=SoccerParams(dribble_over_short_kick=False))
+    ball.update()
+    b.update()
+    assert m.get(MotionRequest).kick and m.get(BehaviourTrace).kick_choice == "short_straight"
+
+
+def test_the_dribble_never_turns_far_from_the_goal_direction():
+    # facing 60 deg off the goal direction, the ball in front: no line within reach of the heading is
+    # near enough the goal direction, so the robot circles the ball instead of carrying it sideways
+    pose = (0.0, -1000.0, math.radians(60.0))
+    ball = (0.0 + 165.0 * math.cos(math.radians(60.0)), -1000.0 + 165.0 * math.sin(math.radians(60.0)))
+    req, trace = run(memory(pose=pose, ball=ball, opponents=[(ball[0] + 1500.0 * math.cos(math.radians(60.0)) + 300.0 * k, 2000.0)
+                                                             for k in range(1)]))
+    assert trace.kick_choice != "dribble"
+
+
+def test_dribbling_pauses_before_the_ball_holding_rule_would_call_it():
+    from agent.behaviour.parameters import SoccerParams
+
+    p = SoccerParams()
+    wall = [(1500.0, 300.0 * k) for k in range(-6, 7)]
+    m = memory(pose=(0.0, -60.0, 0.0), ball=(165.0, 0.0), opponents=wall)
+    ball = TeamBallFusion(m, np.random.default_rng(0))
+    b = SoccerBehaviour(m, np.random.default_rng(0))
+    speeds, reasons = [], []
+    for i in range(int(30 * (p.dribble_burst + p.dribble_pause + 0.5))):
+        t = 10.0 + i / 30.0
+        m.set(FrameInfo(tick=int(t * 100), sim_time=t, camera_frame=True))
+        ball.update()
+        b.update()
+        speeds.append(math.hypot(m.get(MotionRequest).walk_vx, m.get(MotionRequest).walk_vy))
+        reasons.append(m.get(BehaviourTrace).kick_reason)
+    paused = [i for i, r in enumerate(reasons) if "paused" in r]
+    assert paused and paused[0] / 30.0 <= p.dribble_burst + 0.1
+    assert len(paused) / 30.0 >= p.dribble_pause - 0.05 and all(speeds[i] == 0.0 for i in paused)
+    assert speeds[paused[-1] + 1] > 150.0  # and carries on
+
+
+def test_with_an_opponent_at_the_ball_and_no_valid_kick_it_kicks_at_once_where_no_opponent_stands():
+    # at the sideline every kick leaves the region; an opponent touches the ball: no time to circle
+    m = memory(pose=(1000.0, -1660.0, 0.0), ball=(1165.0, -1600.0), opponents=[(1250.0, -1740.0)])
+    req, trace = run(m, frames=2)
+    assert all(not k.valid for k in trace.kicks)
+    assert "quick kick: opponent at the ball" in trace.kick_reason and trace.kick_choice in ("", "long_leftward", "medium_leftward")
+
+
+def test_a_quick_kick_never_goes_at_an_opponent():
+    # one opponent touches the ball, another stands right in front of it: no quick kick, no dribble
+    m = memory(pose=(1000.0, -60.0, 0.0), ball=(1165.0, 0.0), opponents=[(1165.0, 160.0), (1420.0, 0.0)])
+    req, trace = run(m)
+    assert not req.kick and trace.kick_choice == "" and "quick" not in trace.kick_reason
+
+
+def test_near_the_ball_it_does_not_walk_into_an_opponent():
+    # the ball on the far side of an opponent: the approach stops short instead of pushing it
+    m = memory(pose=(1000.0, 0.0, 0.0), ball=(1400.0, 0.0), opponents=[(1180.0, 0.0)])
+    req, _ = run(m)
+    assert req.walk_vx <= 1.0
