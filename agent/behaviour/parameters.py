@@ -27,6 +27,8 @@ class SoccerParams:
     opponent_ignore_near: float = quantity(200.0, "mm", "the first part of a kick's path, not checked for opponents")
     # ---- kicks (Table 4)
     long_distance: float = quantity(3500.0, "mm", "long kicks and gap kicks")
+    kick_max_distance: float = quantity(3700.0, "mm", "the longest kick requested (the kick engine reaches 3.79 m)")
+    gap_kick_overshoot: float = quantity(500.0, "mm", "a gap kick is aimed this far over the goal line when the long distance falls short")
     medium_distance: float = quantity(1750.0, "mm", "medium kicks")
     short_distance: float = quantity(850.0, "mm", "short kicks (and the fallback)")
     side_heading: float = quantity(30.0, "deg", "leftward and rightward kicks, from the robot's heading")

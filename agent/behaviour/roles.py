@@ -83,7 +83,8 @@ def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, op
             roles[p.player] = r
         return Assignment(roles, {}, "no team ball: lowest number chases")
     times = {p.player: time_to_ball(p, ball, opponents, params) for p in field_players}
-    adjusted = {n: t - (params.chaser_hysteresis if _claims(field_players, n) else 0.0) for n, t in times.items()}
+    claimers = {p.player for p in field_players if p.claimed == CHASER}
+    adjusted = {n: t - (params.chaser_hysteresis if n in claimers else 0.0) for n, t in times.items()}
     chaser = min(field_players, key=lambda p: (round(adjusted[p.player], 6), p.player))
     roles[chaser.player] = CHASER
     rest = [p for p in field_players if p is not chaser]
@@ -94,9 +95,6 @@ def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, op
         roles[by_depth[0].player] = DEFENDER
         for p in by_depth[1:]:
             roles[p.player] = SUPPORTER
-    reason = " ".join(f"{n}:{times[n]:.1f}s" + ("*" if _claims(field_players, n) else "") for n in sorted(times))
+    reason = " ".join(f"{n}:{times[n]:.1f}s" + ("*" if n in claimers else "") for n in sorted(times))
     return Assignment(roles, times, reason)
 
-
-def _claims(players: Sequence[Player], n: int) -> bool:
-    return any(p.player == n and p.claimed == CHASER for p in players)

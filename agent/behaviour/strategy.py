@@ -193,12 +193,23 @@ def goal_gaps(start: tuple[float, float], opponents: Sequence[tuple[float, float
     return gaps[0][1], gaps[1][1]
 
 
+def gap_kick_distance(start: tuple[float, float], heading: float, kp: SoccerParams, region: KickRegion) -> float:
+    """mm: a gap kick goes the long distance, or farther (up to `kick_max_distance`) when that is
+    needed to carry the ball `gap_kick_overshoot` over the goal line."""
+    c = math.cos(heading)
+    if c <= 1e-6:
+        return kp.long_distance
+    to_line = (region.goal_x - start[0]) / c
+    return min(kp.kick_max_distance, max(kp.long_distance, to_line + kp.gap_kick_overshoot))
+
+
 def kick_options(start: tuple[float, float], robot_heading: float, opponents: Sequence[tuple[float, float]],
                  kp: SoccerParams, region: KickRegion) -> list[Kick]:
     """Table 4 for a ball at `start` and a robot facing `robot_heading` (attack frame)."""
     large, small = goal_gaps(start, opponents, kp, region)
     side = math.radians(kp.side_heading)
-    out = [Kick("large_gap", kp.long_distance, large), Kick("small_gap", kp.long_distance, small)]
+    out = [Kick("large_gap", gap_kick_distance(start, large, kp, region), large),
+           Kick("small_gap", gap_kick_distance(start, small, kp, region), small)]
     for prefix, d in (("long", kp.long_distance), ("medium", kp.medium_distance), ("short", kp.short_distance)):
         out += [Kick(f"{prefix}_straight", d, robot_heading), Kick(f"{prefix}_leftward", d, wrap_angle(robot_heading + side)),
                 Kick(f"{prefix}_rightward", d, wrap_angle(robot_heading - side))]

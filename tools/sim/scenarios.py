@@ -16,7 +16,8 @@ from typing import Callable
 
 from spl.cliutil import fail
 from spl.field import SPL_2011
-from tools.sim.game import GameSettings, HeadlessGame
+from agent.config import AgentConfig
+from tools.sim.game import GameSettings, HeadlessGame, default_config
 
 
 @dataclass
@@ -33,6 +34,8 @@ class Scenario:
     from_initial: bool = False
     """Play initial, ready and set first (the kick-off), instead of starting in playing."""
     ready_seconds: float = 15.0
+    behaviour: str = "basic"
+    """The behaviour provider set of both teams (config/providers.toml)."""
 
 
 @dataclass
@@ -146,6 +149,37 @@ def _defenders_verdict(game: HeadlessGame, notes: dict) -> tuple[bool, str]:
     return ok, f"falls {falls} in {game.world.sim_time:.1f} s; last touch {touched or 'nobody'}; defenders {d:.0f} mm apart at the end"
 
 
+# ---- two strikers of the soccer behaviour share the ball ------------------------------------------
+def _two_strikers_setup(game: HeadlessGame) -> None:
+    w = game.world
+    # both about as near the ball, on either side of it
+    w.place_robot("blue-3", -500.0, 450.0, 0.0)
+    w.place_robot("blue-4", -500.0, -450.0, 0.0)
+    game.start_playing()
+    w.place_ball(0.0, 0.0)
+
+
+def _two_strikers_done(game: HeadlessGame, notes: dict) -> bool:
+    w = game.world
+    a, b = w.robots["blue-3"], w.robots["blue-4"]
+    d = math.hypot(a.x - b.x, a.y - b.y)
+    notes["closest"] = min(notes.get("closest", 1e9), d)
+    for k in w.touched:
+        notes.setdefault("touched_by", set()).add(k)
+    if w.contacts:
+        notes["contacts"] = notes.get("contacts", 0) + sum(1 for pair in w.contacts if set(pair) == {"blue-3", "blue-4"})
+    return sum(game.score().values()) > 0 or a.falls + b.falls > 0
+
+
+def _two_strikers_verdict(game: HeadlessGame, notes: dict) -> tuple[bool, str]:
+    goals = game.officials.goals
+    falls = {k: game.world.robots[k].falls for k in ("blue-3", "blue-4")}
+    ok = bool(goals) and goals[0]["team"] == "blue" and not any(falls.values()) and notes.get("contacts", 0) == 0
+    return ok, (f"{'goal by ' + goals[0]['team'] + '-' + str(goals[0]['player']) if goals else 'no goal'} after {game.world.sim_time:.1f} s; "
+                f"falls {falls}; teammate contacts {notes.get('contacts', 0)}; closest {notes.get('closest', 0):.0f} mm; "
+                f"touched by {sorted(notes.get('touched_by', ()))}")
+
+
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
     Scenario("kickoff", "From the initial state: ready, set, and blue's kick-off moves the ball out of the centre circle.",
              [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)], 15.0, lambda game: None, _kickoff_done, _kickoff_verdict,
@@ -156,14 +190,20 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
              ["blue-4"], 60.0, _striker_setup, _striker_done, _striker_verdict),
     Scenario("defenders-no-push", "A ball rolls across the field between blue's two defenders; neither pushes the other over.",
              ["blue-2", "blue-3"], 25.0, _defenders_setup, _defenders_done, _defenders_verdict),
+    Scenario("soccer-lone-striker", "The soccer behaviour's striker alone with the ball on the centre spot scores in the yellow goal.",
+             ["blue-4"], 45.0, _striker_setup, _striker_done, _striker_verdict, behaviour="soccer"),
+    Scenario("soccer-two-strikers", "Two soccer strikers as near the ball on the centre spot: one takes it, the other keeps clear; they score without touching.",
+             ["blue-3", "blue-4"], 45.0, _two_strikers_setup, _two_strikers_done, _two_strikers_verdict, behaviour="soccer"),
 )}
 
 
 def build(name: str, seed: int = 1) -> tuple[HeadlessGame, Scenario, dict]:
     sc = SCENARIOS[name]
     pre = 1.0 + sc.ready_seconds + 3.0 if sc.from_initial else 0.0
+    base = default_config()
+    config = AgentConfig(perception=base.perception, world_model=base.world_model, motion=base.motion, behaviour=sc.behaviour)
     game = HeadlessGame(GameSettings(seed=seed, half_seconds=sc.seconds, halves=1, ready_seconds=sc.ready_seconds, agents=sc.agents,
-                                     max_sim_seconds=pre + sc.seconds), match_id=f"scenario-{name}")
+                                     max_sim_seconds=pre + sc.seconds, blue=config, red=config), match_id=f"scenario-{name}")
     sc.setup(game)
     notes: dict = {}
     game.on_tick = lambda g: sc.done(g, notes)
