@@ -124,3 +124,18 @@ def test_spl_view_kick_region_draws_figure_11(tmp_path, capsys):
     assert out.stat().st_size > 10_000 and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert view.command(["kick-region", "--x", "1600", "--y", "300", "--keeper", "28,a", "--out", str(out)]) == 2
     assert "expected X,Y" in capsys.readouterr().err
+
+
+def test_a_gap_kick_from_far_out_is_long_enough_to_cross_the_goal_line():
+    # 3.6 m from the goal centre: the long distance (3.5 m) would stop short of the line
+    ball = (-500.0, 800.0)
+    region = KickRegion(P)
+    kicks = kick_options(ball, 0.0, [], P, region)
+    large = kicks[0]
+    to_line = (L - ball[0]) / math.cos(large.heading)
+    assert large.distance > to_line and large.distance <= P.kick_max_distance
+    assert region.scores(ball, (ball[0] + large.distance * math.cos(large.heading), ball[1] + large.distance * math.sin(large.heading)))
+    # near the goal the gap kicks keep the long distance; the other kicks keep theirs
+    near = kick_options((1600.0, 300.0), 0.0, [], P, region)
+    assert near[0].distance == near[1].distance == P.long_distance
+    assert [k.distance for k in near[2:]] == [P.long_distance] * 3 + [P.medium_distance] * 3 + [P.short_distance] * 3
