@@ -332,6 +332,21 @@ class ApproachAndKick(Task):
         kicks = kick_options(a_ball, a_theta, s.opponents_a, p, region)
         aim = kicks[0].heading  # towards the large gap: the direction the approach faces
         dist = math.hypot(ball.rel_x, ball.rel_y)
+        # the ball touching a walking robot for 3 s is ball holding: time the contact, whatever the
+        # phase, and break it by standing still for a moment
+        if dist > p.ball_contact_distance:
+            self.dribble_since = None
+        elif self.dribble_since is None:
+            self.dribble_since = t
+        if t < self.pause_until:
+            req.walk_vx = req.walk_vy = req.walk_omega = 0.0
+            s.kick_reason = "paused at the ball (ball holding rule)"
+            return None
+        if self.dribble_since is not None and t - self.dribble_since > p.dribble_burst:
+            self.pause_until, self.dribble_since = t + p.dribble_pause, None
+            req.walk_vx = req.walk_vy = req.walk_omega = 0.0
+            s.kick_reason = "paused at the ball (ball holding rule)"
+            return None
         # Algorithm 2 runs once the ball is near enough to kick after a short final alignment
         if dist < p.kick_reach_x_max + 250.0 and ball.rel_x > 0.0:
             self.phase = "align"
@@ -364,20 +379,10 @@ class ApproachAndKick(Task):
             if line is not None and (chosen is None or p.dribble_over_short_kick):
                 why = "no valid kick" if chosen is None else f"only {chosen.kick.name} valid"
                 s.kick_choice = "dribble"
-                if self.dribble_since is None:
-                    self.dribble_since = t
-                if t < self.pause_until:
-                    # the ball touching a walking robot for 3 s is ball holding: break the contact
-                    req.walk_vx = req.walk_vy = req.walk_omega = 0.0
-                    s.kick_reason = f"{why}: dribble paused (ball holding rule)"
-                else:
-                    if t - self.dribble_since > p.dribble_burst:
-                        self.pause_until, self.dribble_since = t + p.dribble_pause, t + p.dribble_pause
-                    self._dribble(ctx, s, line, a_theta)
-                    s.kick_reason = f"{why}: dribble {math.degrees(wrap_angle(line - kicks[0].heading)):.0f} deg off the goal line"
+                self._dribble(ctx, s, line, a_theta)
+                s.kick_reason = f"{why}: dribble {math.degrees(wrap_angle(line - kicks[0].heading)):.0f} deg off the goal line"
                 self.phase = "dribble"
                 return True
-        self.dribble_since = None
         if chosen is None and any(math.hypot(ox - a_ball[0], oy - a_ball[1]) < p.quick_kick_opponent_distance
                                   for ox, oy in s.opponents_a):
             # an opponent at the ball and nothing valid: no time to circle; the first kick that no
@@ -685,7 +690,7 @@ class SoccerBehaviour(Module):
             kicks=[KickOption(name=v.kick.name, distance=v.kick.distance, heading=f.field_angle(v.kick.heading),
                               end_x=f.field_point(*v.end)[0], end_y=f.field_point(*v.end)[1], valid=v.valid, reason=v.reason)
                    for v in soccer.kicks],
-            kick_choice=soccer.kick_choice, kick_reason=soccer.kick_reason if soccer.kick_choice or soccer.kicks else "",
+            kick_choice=soccer.kick_choice, kick_reason=soccer.kick_reason,
         ))
 
     def _team(self, m, ident, pose, now: float, f: AttackFrame, penalized: bool):
