@@ -8,6 +8,7 @@ import math
 import os
 import sys
 import time
+import traceback
 
 from agent.config import MOTION_PROVIDERS, PERCEPTION_PROVIDERS, WORLD_MODEL_PROVIDERS, AgentConfig
 from agent.framework.scheduler import SchedulerError
@@ -20,7 +21,8 @@ from agent.runtime import AgentRuntime
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, Keys, check_endpoint, check_match_id, open_session
-from spl.cliutil import ArgumentParser, fail
+from spl.cliutil import ArgumentParser, fail, positive_float, prepare_out_dir
+from spl.intake import Rejections
 from teamcomm.budget import make_policy
 from teamcomm.channel import TeamChannel
 from teamcomm.netem import add_radio_arguments, radio_config_from_args
@@ -44,7 +46,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
     p.add_argument("--listen", action="append", default=[], help="Zenoh endpoint to listen on (repeatable)")
     p.add_argument("--crash-at-tick", default="", help="fault injection: exit abruptly at this tick (or 'start': before joining)")
-    p.add_argument("--frame-timeout", type=float, default=60.0, help="s to wait for a frame before giving up")
+    p.add_argument("--frame-timeout", type=positive_float, default=60.0, help="s to wait for a frame before giving up")
     p.add_argument("--teammates", default="1,2,3,4", help="players of this team taking part (team messages)")
     p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
                    help="team messages: fixed 5 Hz rate, the SPL message budget, or no team communication")
@@ -86,8 +88,10 @@ def command(argv: list[str]) -> int:
     if args.crash_at_tick and not args.crash_at_tick.isdigit():
         return fail(f"spl agent {name}", f"--crash-at-tick must be a tick number or 'start', got {args.crash_at_tick!r}")
     crash_tick = int(args.crash_at_tick) if args.crash_at_tick else -1
-    out_dir = os.path.join(args.out, args.match_id) if not os.path.basename(os.path.normpath(args.out)) == args.match_id else args.out
-    os.makedirs(out_dir, exist_ok=True)
+    try:
+        out_dir = prepare_out_dir(args.out, args.match_id)
+    except ValueError as exc:
+        return fail(f"spl agent {name}", str(exc))
     identity = RobotIdentity(team=args.team, player=args.player, team_number=1 if args.team == "blue" else 2)
     try:
         params = parse_params(args.param)
@@ -113,6 +117,8 @@ def command(argv: list[str]) -> int:
     interface = None
     team = None
     team_summary = None
+    rejections = None
+    error = ""
     try:
         log_name = args.log_name or name
         recorder = Recorder(os.path.join(out_dir, f"{log_name}.mcap"), metadata={
@@ -142,12 +148,15 @@ def command(argv: list[str]) -> int:
         recorder.add_metadata("modules", {"order": ",".join(runtime.module_names())})
         if params:
             recorder.add_metadata("parameters", {"overrides": json.dumps(params, sort_keys=True)})
+        rejections = Rejections(f"spl agent {name}", sink=recorder,
+                                clock=lambda: interface.last_frame.sim_time if interface is not None and interface.last_frame else 0.0)
         session = open_session(Endpoints(listen=args.listen, connect=args.connect))
         team = None
         if args.team_policy != "off":
             team = TeamChannel(session, args.match_id, args.team, args.player, radio=radio, policy=make_policy(args.team_policy),
-                               teammates=teammates)
-        link = SimulatorLink(session, Keys(args.match_id), identity, runtime.needs_truth or camera is not None, args.frame_timeout)
+                               teammates=teammates, rejections=rejections)
+        link = SimulatorLink(session, Keys(args.match_id), identity, runtime.needs_truth or camera is not None, args.frame_timeout,
+                             rejections=rejections)
         interface = SimulatorInterface(runtime, link, args.mode, args.frame_timeout, camera=camera, team=team, recorder=recorder,
                                        image_log_period=args.log_images)
         while interface.run_tick():
@@ -161,6 +170,13 @@ def command(argv: list[str]) -> int:
         status = "timeout" if isinstance(exc, TimeoutError) else "server_left"
     except BusError as exc:
         return fail(f"spl agent {name}", str(exc))
+    except OSError as exc:
+        status, error = "error", f"{exc.filename or ''}: {exc.strerror or exc}"
+        print(f"spl agent {name}: error: {error}", file=sys.stderr)
+    except Exception as exc:  # noqa: BLE001 - a crash is reported as one, with its traceback in the log
+        status, error = "crashed", f"{type(exc).__name__}: {exc}"
+        traceback.print_exc()
+        print(f"spl agent {name}: error: crashed: {error}", file=sys.stderr)
     finally:
         if recorder is not None:
             recorder.close()
@@ -175,9 +191,12 @@ def command(argv: list[str]) -> int:
             except Exception:
                 pass
         if runtime is not None:
-            summary = {"agent": name, "frames": runtime.frames, "status": status,
+            summary = {"agent": name, "frames": runtime.frames, "status": status, "error": error,
                        "skipped_frames": interface.skipped_frames if interface else 0, "time": time.time(),
-                       "teamcomm": team_summary}
-            with open(os.path.join(out_dir, f"{args.log_name or name}.summary.json"), "w") as fh:
-                json.dump(summary, fh)
+                       "teamcomm": team_summary, "rejected": rejections.summary() if rejections else {"total": 0, "by_key": {}}}
+            try:
+                with open(os.path.join(out_dir, f"{args.log_name or name}.summary.json"), "w") as fh:
+                    json.dump(summary, fh)
+            except OSError as exc:
+                print(f"spl agent {name}: error: cannot write its summary: {exc.strerror}", file=sys.stderr)
     return 0 if status in ("finished", "interrupted") else 1

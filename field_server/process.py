@@ -5,12 +5,13 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import traceback
 
-from field_server.server import FieldServer, ParticipantMissing, ServerConfig
+from field_server.server import FieldServer, MatchStopped, ParticipantMissing, ServerConfig, TeamLost
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, check_endpoint, check_match_id, open_session
-from spl.cliutil import ArgumentParser, fail, write_json_atomic
+from spl.cliutil import ArgumentParser, fail, prepare_out_dir, write_json_atomic
 
 ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
 
@@ -41,13 +42,18 @@ def command(argv: list[str]) -> int:
             raise ValueError(f"unknown robot {bad[0]!r} in --agents (use blue-1..blue-4, red-1..red-4)" if bad else "--agents is empty")
     except ValueError as exc:
         return fail("spl field-server", str(exc))
-    out_dir = os.path.join(args.out, args.match_id) if os.path.basename(os.path.normpath(args.out)) != args.match_id else args.out
-    os.makedirs(out_dir, exist_ok=True)
+    try:
+        out_dir = prepare_out_dir(args.out, args.match_id)
+    except ValueError as exc:
+        return fail("spl field-server", str(exc))
     install_shutdown()
     config = ServerConfig(match_id=args.match_id, seed=args.seed, mode=args.mode, agents=agents,
                           start_timeout=args.start_timeout, command_timeout=args.command_timeout, out_dir=out_dir)
-    recorder = Recorder(os.path.join(out_dir, "field.mcap"), metadata={
-        "match_id": args.match_id, "seed": args.seed, "mode": args.mode, "agents": ",".join(agents), "software_version": __version__})
+    try:
+        recorder = Recorder(os.path.join(out_dir, "field.mcap"), metadata={
+            "match_id": args.match_id, "seed": args.seed, "mode": args.mode, "agents": ",".join(agents), "software_version": __version__})
+    except OSError as exc:
+        return fail("spl field-server", f"cannot write {os.path.join(out_dir, 'field.mcap')}: {exc.strerror}")
     server = None
     session = None
     status = "finished"
@@ -61,9 +67,19 @@ def command(argv: list[str]) -> int:
     except ParticipantMissing as exc:
         status, error = "participant_missing", str(exc)
         print(f"spl field-server: error: {exc}", file=sys.stderr)
+    except TeamLost as exc:
+        status, error = "team_lost", str(exc)
+        print(f"spl field-server: error: {exc}", file=sys.stderr)
+    except MatchStopped as exc:
+        status, error = "stopped", str(exc)
+        print(f"spl field-server: error: {exc}", file=sys.stderr)
     except BusError as exc:
         status, error = "bus_error", str(exc)
         print(f"spl field-server: error: {exc}", file=sys.stderr)
+    except Exception as exc:  # noqa: BLE001 - a crash is reported as one, with its traceback in the log
+        status, error = "crashed", f"{type(exc).__name__}: {exc}"
+        traceback.print_exc()
+        print(f"spl field-server: error: crashed: {error}", file=sys.stderr)
     finally:
         summary = server.summary() if server is not None else {}
         if server is not None:

@@ -23,7 +23,10 @@ from field_server.referee import AutoReferee
 from field_server.world import TICK_SECONDS, FieldWorld, WalkNoise
 from logs.recorder import Recorder
 from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, Keys, Waker, agent_role, undeclare_all
-from spl.protocol import ClockFrame, CommandFrame, ControllerReply, MatchStatus, PlacementCommand, RefereeEvent, SensorFrame, TruthFrame
+from spl.intake import Rejections
+from spl.messages import MotionCommand
+from spl.plausibility import check_game_state_step, check_motion_command, check_placement, check_team_sequence
+from spl.protocol import GC_PERIOD_TICKS, ClockFrame, CommandFrame, ControllerReply, FrameTick, MatchStatus, PlacementCommand, RefereeEvent, SensorFrame, TruthFrame
 from spl.records import RecordError, pack, unpack
 
 CAMERA_HZ = 30.0
@@ -51,7 +54,7 @@ class ServerConfig:
     seed: int = 0
     mode: str = "lockstep"
     agents: list[str] = field(default_factory=lambda: [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)])
-    gc_period_ticks: int = 10
+    gc_period_ticks: int = GC_PERIOD_TICKS
     """Ticks between clock frames to the game controller (100 ms)."""
     start_timeout: float = 60.0
     """s to wait for every participant before kick-off."""
@@ -61,11 +64,22 @@ class ServerConfig:
     """Let an agent that left come back (its process was restarted)."""
     max_sim_seconds: float = 7200.0
     """Safety limit of simulated time."""
+    team_lost_timeout: float = 10.0
+    """Wall s a team that started with robots may have none active (a restart may bring one
+    back) before the match ends as lost."""
     out_dir: str = "runs"
 
 
 class ParticipantMissing(RuntimeError):
     """A process the match needs never joined, or left, or stopped answering."""
+
+
+class TeamLost(RuntimeError):
+    """Every robot of a team that started the match has stopped: the match cannot go on."""
+
+
+class MatchStopped(RuntimeError):
+    """A stop request (`control/stop`) ended the match before its end."""
 
 
 class FieldServer:
@@ -79,7 +93,11 @@ class FieldServer:
         self.world = FieldWorld(self.rng)
         self.referee = AutoReferee(self.world.geometry)
         self.cv = threading.Condition()
-        self.bad_commands = 0
+        self.rejections = Rejections("spl field-server", sink=recorder, clock=lambda: self.world.sim_time)
+        self.command_ticks: dict[str, int] = {a: -1 for a in config.agents}
+        """Tick of the last command accepted from each agent (its team sequence is checked against it)."""
+        self.stop_requested = threading.Event()
+        self.team_empty_since: dict[str, float] = {}
         self.alive: set[str] = set()
         self.lost: list[str] = []
         self.readmitted: list[str] = []
@@ -107,7 +125,8 @@ class FieldServer:
         self.waker = Waker(session)
         self._wake_command = pack(CommandFrame(tick=WAKE_TICK))
         self._wake_key = self.keys.command("wake", 0)
-        self._subs = [session.liveliness().declare_subscriber(self.keys.alive_all, self._on_alive, history=True)]
+        self._subs = [session.liveliness().declare_subscriber(self.keys.alive_all, self._on_alive, history=True),
+                      session.declare_subscriber(self.keys.stop, self._on_stop)]
         self.truth_pub = session.declare_publisher(self.keys.truth, express=True, congestion_control=zenoh.CongestionControl.BLOCK)
         self.clock_pub = session.declare_publisher(self.keys.gc_clock, express=True, congestion_control=zenoh.CongestionControl.BLOCK)
         self.status_pub = session.declare_publisher(self.keys.status)
@@ -135,20 +154,25 @@ class FieldServer:
     # ---- callbacks (store and notify only) ----------------------------------------------------------
     def _on_alive(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
-        role = key.split("/alive/", 1)[1]
+        role = key.split("/alive/", 1)[-1]
         with self.cv:
             if sample.kind == zenoh.SampleKind.PUT:
                 self.alive.add(role)
             else:
                 self.alive.discard(role)
-                if role.startswith("agent/"):
-                    _, team, player = role.split("/")
-                    self.departed.add(f"{team}-{player}")
+                parts = role.split("/")
+                if len(parts) == 3 and parts[0] == "agent" and f"{parts[1]}-{parts[2]}" in self.frames_sent:
+                    self.departed.add(f"{parts[1]}-{parts[2]}")
             self.cv.notify_all()
         if sample.kind != zenoh.SampleKind.PUT:
             # wake the main loop in case it is waiting for this participant
             self.waker.wake(self._wake_key, self._wake_command)
             self.waker.wake(self.keys.gc_reply, pack(ControllerReply(tick=WAKE_TICK)))
+
+    def _on_stop(self, sample: zenoh.Sample) -> None:
+        self.stop_requested.set()
+        self.waker.wake(self._wake_key, self._wake_command)
+        self.waker.wake(self.keys.gc_reply, pack(ControllerReply(tick=WAKE_TICK)))
 
     # ---- start ----------------------------------------------------------------------------------------
     def expected_roles(self) -> list[str]:
@@ -168,6 +192,32 @@ class FieldServer:
         self.active = list(self.config.agents)
 
     # ---- per tick ---------------------------------------------------------------------------------------
+    def _check_reply(self, r: ControllerReply) -> None:
+        """A controller reply that could be the game controller's (raises RecordError otherwise)."""
+        if r.sequence != r.state.sequence:
+            raise RecordError(f"reply sequence {r.sequence} but its state says {r.state.sequence}", "implausible")
+        if r.game_over and r.state.state != "finished":
+            raise RecordError(f"game over in state {r.state.state}", "implausible")
+        if r.freeze_ball != (r.state.state != "playing"):
+            raise RecordError(f"ball {'frozen' if r.freeze_ball else 'free'} in state {r.state.state}", "implausible")
+        check_game_state_step(self.game if self.game.teams else None, r.state)
+        if self.config.mode == "lockstep" and self.game.teams and r.sequence > self.gc_sequence + 1:
+            raise RecordError(f"game state sequence {r.sequence} after {self.gc_sequence} in one exchange", "jump")
+        for pc in r.placements:
+            check_placement(pc)
+
+    def _decode_reply(self, data: bytes) -> ControllerReply | None:
+        """The reply in `data`, or None (refused and counted); wake-up markers pass unchecked."""
+        try:
+            r = unpack(ControllerReply, data)
+            if r.tick == WAKE_TICK:
+                return r
+            self._check_reply(r)
+            return r
+        except RecordError as exc:
+            self.rejections.refuse(self.keys.gc_reply, exc, data)
+            return None
+
     def _apply_reply(self, reply: ControllerReply) -> None:
         prev_state = self.game.state
         self.game = reply.state
@@ -227,6 +277,8 @@ class FieldServer:
                 if r is not None and r.tick == self.tick:
                     reply = r
                 elif r is not None and r.tick == WAKE_TICK:
+                    if self.stop_requested.is_set():
+                        raise MatchStopped("stopped by a control/stop request")
                     with self.cv:
                         gone = GAMECONTROLLER_ROLE not in self.alive
                     if gone:
@@ -246,31 +298,50 @@ class FieldServer:
         if reply is not None:
             self._apply_reply(reply)
 
-    @staticmethod
-    def _decode_reply(data: bytes) -> ControllerReply | None:
-        try:
-            return unpack(ControllerReply, data)
-        except RecordError:
-            return None
+    def _check_command(self, name: str, cf: CommandFrame) -> None:
+        check_motion_command(cf.command)
+        check_team_sequence(cf.team_sequence, self.team_sequences[name], cf.tick, self.command_ticks[name])
 
     def _take_command(self, sample: zenoh.Sample, decoded: dict[str, CommandFrame]) -> bool:
-        """Store a received command; True for a wake-up marker."""
-        parts = str(sample.key_expr).split("/")
-        name = f"{parts[-3]}-{parts[-2]}"
+        """Store a received command; True for a wake-up marker.
+
+        A command that does not decode, is not finite or is beyond the robot's limits is refused
+        and counted. If its tick is the one being collected it still answers that tick (the agent
+        did answer, with nonsense): the robot then stands still for the tick, so lockstep goes on
+        and nothing of the command reaches the physics.
+        """
+        key = str(sample.key_expr)
+        parts = key.split("/")
+        name = f"{parts[-3]}-{parts[-2]}" if len(parts) >= 3 else ""
+        data = sample.payload.to_bytes()
         try:
-            cf = unpack(CommandFrame, sample.payload.to_bytes())
-        except RecordError:
-            self.bad_commands += 1
+            cf = unpack(CommandFrame, data)
+            if cf.tick == WAKE_TICK:
+                return True
+            if name not in self.frames_sent:
+                raise RecordError(f"a command for robot {name!r}, which is not in this match", "unknown_key")
+            if self.config.mode == "lockstep" and cf.tick != self.tick:
+                if cf.tick > self.tick:
+                    raise RecordError(f"command for tick {cf.tick} while collecting tick {self.tick}", "out_of_order")
+                return False  # an answer that came too late for its tick (after a drop or a refusal)
+            self._check_command(name, cf)
+        except RecordError as exc:
+            self.rejections.refuse(key, exc, data)
+            if name in self.frames_sent and self._tick_of(data) == self.tick:
+                decoded[name] = CommandFrame(tick=self.tick, command=MotionCommand(tick=self.tick), team_sequence=self.team_sequences[name])
             return False
-        if cf.tick == WAKE_TICK:
-            return True
-        if name in self.frames_sent:
-            if self.config.mode == "lockstep":
-                if cf.tick == self.tick:
-                    decoded[name] = cf
-            elif cf.tick >= decoded.get(name, cf).tick:
-                decoded[name] = cf
+        if self.config.mode == "lockstep":
+            decoded[name] = cf
+        elif cf.tick >= decoded.get(name, cf).tick:
+            decoded[name] = cf
         return False
+
+    @staticmethod
+    def _tick_of(data: bytes) -> int | None:
+        try:
+            return unpack(FrameTick, data).tick
+        except RecordError:
+            return None
 
     def _collect_commands(self) -> None:
         lockstep = self.config.mode == "lockstep"
@@ -284,7 +355,10 @@ class FieldServer:
                 waiting = [a for a in self.active if a not in decoded and agent_role(*_split(a)) in alive]
                 if not waiting:
                     break
-                if self._take_command(self.command_sub.recv(), decoded) and time.monotonic() - started >= self.config.command_timeout:
+                woken = self._take_command(self.command_sub.recv(), decoded)
+                if woken and self.stop_requested.is_set():
+                    raise MatchStopped("stopped by a control/stop request")
+                if woken and time.monotonic() - started >= self.config.command_timeout:
                     # alive but silent for the whole timeout: treated as crashed
                     for a in waiting:
                         if a not in decoded:
@@ -308,6 +382,7 @@ class FieldServer:
             c = cf.command
             self.world.set_command(a, c.walk_vx, c.walk_vy, c.walk_omega, c.joint_targets or None, c.kick_active, c.camera)
             self.team_sequences[a] = cf.team_sequence
+            self.command_ticks[a] = cf.tick
 
     def _drop_agent(self, a: str) -> None:
         if a not in self.active:
@@ -362,13 +437,30 @@ class FieldServer:
             self.active.append(a)
             self.readmitted.append(a)
             self.team_sequences[a] = 0  # its team channel starts again from the first message
+            self.command_ticks[a] = self.tick - 1
             ev = RefereeEvent(kind="robot_active", team=r.team, player=r.player, sim_time=self.world.sim_time)
             self.events_pending.append(ev)
             self.recorder.write("/referee", ev, self.world.sim_time)
 
+    def _check_teams(self) -> None:
+        """End the match when a team that started with robots has had none active for a while."""
+        now = time.monotonic()
+        for team in ("blue", "red"):
+            started = [a for a in self.config.agents if a.startswith(team + "-")]
+            if not started or any(a in self.active for a in started):
+                self.team_empty_since.pop(team, None)
+                continue
+            since = self.team_empty_since.setdefault(team, now)
+            if now - since >= (self.config.team_lost_timeout if self.config.readmit else 0.0):
+                raise TeamLost(f"every robot of team {team} stopped ({', '.join(started)})")
+
     def step_tick(self) -> None:
         tm = self.timing
         t0 = time.perf_counter()
+        if self.stop_requested.is_set():
+            raise MatchStopped("stopped by a control/stop request")
+        if self.lost:
+            self._check_teams()
         if self.lost and self.config.readmit:
             self._readmit()
         if self.tick % self.config.gc_period_ticks == 0:
@@ -424,10 +516,12 @@ class FieldServer:
             "frames_sent": self.frames_sent, "frames_answered": self.frames_answered,
             "falls": {k: r.falls for k, r in self.world.robots.items()}, "lost_agents": self.lost, "readmitted_agents": self.readmitted, "game_over": self.game_over,
             "tick_ms": {k: round(v / max(1, self.tick) * 1000.0, 4) for k, v in self.timing.items()},
+            "rejected": self.rejections.summary(),
         }
 
     def stop_everyone(self) -> None:
-        self.session.put(self.keys.stop, b"stop")
+        """End the match for every agent (a stop frame each); the game controller ends when this
+        server's liveliness token goes."""
         for a in self.active:
             self.sensor_pubs[a].put(pack(SensorFrame(tick=STOP_TICK)))
         time.sleep(0.3)  # let the stop frames arrive before the liveliness token goes

@@ -1,7 +1,9 @@
 """MCAP recording of typed records: one channel per topic, a JSON Schema per record type.
 
-Log time is simulated time (ns). Chunks are small so that a killed process loses little; `close()`
-writes the summary and is called on normal exit, on Ctrl-C and on SIGTERM (see `install_shutdown`).
+Log time is simulated time (ns). Chunks are small, and the chunk in progress is written out at
+least every `flush_seconds` of wall time (on the next write), so a killed process leaves a
+readable prefix of its log; `close()` writes the summary and is called on normal exit, on Ctrl-C
+and on SIGTERM (see `install_shutdown`).
 """
 
 from __future__ import annotations
@@ -9,6 +11,7 @@ from __future__ import annotations
 import os
 import signal
 import threading
+import time
 from typing import Any
 
 from mcap.writer import CompressionType, Writer
@@ -17,12 +20,16 @@ from spl.records import encode, json_schema
 
 CHUNK_SIZE = 64 * 1024
 """bytes: small chunks, so a killed writer loses at most about this much."""
+FLUSH_SECONDS = 2.0
+"""Wall s after which the next write also writes out the chunk in progress (a quiet writer, such
+as the game controller's, would otherwise keep everything in memory until it closes)."""
 
 
 class Recorder:
     """Writes records to one MCAP file."""
 
-    def __init__(self, path: str, metadata: dict[str, str] | None = None, profile: str = "spl") -> None:
+    def __init__(self, path: str, metadata: dict[str, str] | None = None, profile: str = "spl",
+                 flush_seconds: float = FLUSH_SECONDS) -> None:
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         self.path = path
         self._fh = open(path, "wb")
@@ -34,8 +41,11 @@ class Recorder:
         self._lock = threading.Lock()
         self.closed = False
         self.messages = 0
+        self.flush_seconds = flush_seconds
         if metadata:
             self._writer.add_metadata("match", {k: str(v) for k, v in metadata.items()})
+        self._writer.flush()
+        self._last_flush = time.monotonic()
 
     def channel(self, topic: str, record_type: type) -> int:
         cid = self._channels.get(topic)
@@ -62,6 +72,10 @@ class Recorder:
             self._seq[topic] += 1
             self._writer.add_message(cid, log_time=t, data=data, publish_time=t, sequence=self._seq[topic])
             self.messages += 1
+            now = time.monotonic()
+            if now - self._last_flush >= self.flush_seconds:
+                self._writer.flush()
+                self._last_flush = now
 
     def add_metadata(self, name: str, data: dict[str, Any]) -> None:
         with self._lock:

@@ -75,18 +75,19 @@ class Keys:
     def team_messages(self, team: str) -> str:
         return f"{self.prefix}/team/{team}/*"
 
-    # match control
+    # match progress (field server -> launcher)
     @property
-    def start(self) -> str:
-        return f"{self.prefix}/control/start"
+    def status(self) -> str:
+        return f"{self.prefix}/status"
+
+    # match control (the launcher's alone)
+    @property
+    def control(self) -> str:
+        return f"{self.prefix}/control/**"
 
     @property
     def stop(self) -> str:
         return f"{self.prefix}/control/stop"
-
-    @property
-    def status(self) -> str:
-        return f"{self.prefix}/control/status"
 
     # liveliness
     def alive(self, role: str) -> str:
@@ -165,7 +166,10 @@ class Waker:
     message), but `recv()` has no timeout. A `Waker` owns a thread that publishes a marker on the
     channel's key when asked to (e.g. from a liveliness callback, which must not call Zenoh
     itself), or when the main loop has made no progress for a while (a stall watch), so the
-    blocked `recv()` returns and the loop can look at what happened.
+    blocked `recv()` returns and the loop can look at what happened. Markers are session-local:
+    they never leave the process (so they need no right to publish on the key in secure mode),
+    and a loop woken by one only looks again at the state it waits for (a marker from elsewhere
+    changes nothing).
     """
 
     def __init__(self, session: zenoh.Session, poll: float = 0.5) -> None:
@@ -215,7 +219,7 @@ class Waker:
                     self._last = time.monotonic()
             for key, payload in items:
                 try:
-                    self.session.put(key, payload)
+                    self.session.put(key, payload, allowed_destination=zenoh.Locality.SESSION_LOCAL)
                 except Exception:
                     return
 

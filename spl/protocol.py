@@ -16,6 +16,9 @@ from __future__ import annotations
 from spl.messages import GameState, GroundTruth, MotionCommand, SensorReadings
 from spl.records import flag, integer, nested, quantity, record, records, text
 
+GC_PERIOD_TICKS = 10
+"""Ticks between the field server's clock frames to the game controller (100 ms)."""
+
 
 @record
 class FrameTick:

@@ -13,8 +13,10 @@ From that one definition:
 * `to_dict(obj)` / `from_dict(cls, d)`: the record as the plain data of its JSON text.
 
 Every decoder raises `RecordError` (and nothing else) naming the record and the path of the bad
-field (`$.command.walk_vx`). Non-finite floats are written as null in JSON (JSON has no NaN)
-and read back from null as NaN; MessagePack carries them as they are.
+field (`$.command.walk_vx`), with a short `reason` ("malformed", "non_finite") for counting.
+Non-finite floats are written as null in JSON (JSON has no NaN) and read back from null as NaN
+(logs keep what was computed); `unpack`, the decoder of what arrives from other processes,
+refuses any NaN or infinity (`non_finite`), so none crosses a process boundary.
 """
 
 from __future__ import annotations
@@ -33,7 +35,12 @@ T = TypeVar("T")
 
 
 class RecordError(ValueError):
-    """A byte string or dict that does not decode into the record type it claims to be."""
+    """A byte string or dict that does not decode into the record type it claims to be, or a
+    message refused at a process boundary. `reason` is a short word to count it by."""
+
+    def __init__(self, message: str, reason: str = "malformed") -> None:
+        super().__init__(message)
+        self.reason = reason
 
 
 # ---- field declarations -------------------------------------------------------------------------
@@ -185,14 +192,100 @@ def pack(obj: Any) -> bytes:
 
 
 def unpack(cls: type[T], data: bytes | bytearray | memoryview) -> T:
-    """Parse bytes produced by `pack`; any malformation raises `RecordError`."""
+    """Parse bytes produced by `pack`; any malformation, and any float that is not finite, raises
+    `RecordError` (reasons "malformed" and "non_finite")."""
     dec = _msgpack_decoders.get(cls)
     if dec is None:
         dec = _msgpack_decoders[cls] = msgspec.msgpack.Decoder(cls)
     try:
-        return dec.decode(data)
+        obj = dec.decode(data)
     except _FAILURES as exc:
         raise _error(cls, exc) from None
+    except Exception as exc:  # noqa: BLE001 - malformed input must only ever give a RecordError
+        raise _error(cls, exc) from None
+    path = non_finite_path(obj)
+    if path is not None:
+        raise RecordError(f"{cls.__name__}: not a finite number at `{path}`", "non_finite")
+    return obj
+
+
+def non_finite_path(obj: Any) -> str | None:
+    """The path (`$.command.walk_vx`) of the first float in a record that is NaN or infinite, or None.
+
+    The common case costs one generated sum over every float of the record (a NaN or an
+    infinity makes the sum non-finite); only then is the record walked to name the field.
+    """
+    try:
+        total = _float_sum(type(obj))(obj)
+    except OverflowError:
+        total = math.inf
+    if math.isfinite(total):
+        return None
+    return _walk_non_finite(obj, "$")
+
+
+def _walk_non_finite(value: Any, path: str) -> str | None:
+    if type(value) is float:
+        return None if math.isfinite(value) else path
+    if isinstance(value, msgspec.Struct):
+        for name in value.__struct_fields__:
+            found = _walk_non_finite(getattr(value, name), f"{path}.{name}")
+            if found is not None:
+                return found
+    elif isinstance(value, (list, tuple)):
+        for i, item in enumerate(value):
+            found = _walk_non_finite(item, f"{path}[{i}]")
+            if found is not None:
+                return found
+    return None
+
+
+@lru_cache(maxsize=None)
+def _float_sum(cls: type) -> Any:
+    """A generated function: the sum of every float field of a record of type `cls` (0.0 if none)."""
+    scope: dict[str, Any] = {"_sum": sum, "_map": map}
+    done: dict[type, str] = {}
+
+    def build(struct: type) -> str | None:
+        if struct in done:
+            return done[struct] or None
+        done[struct] = ""
+        name = f"_sum_{len(done)}"
+        terms = []
+        for f in msgspec.inspect.type_info(struct).fields:
+            info = _unwrap(f.type)
+            attr = f"o.{f.name}"
+            if isinstance(info, msgspec.inspect.FloatType):
+                terms.append(attr)
+            elif isinstance(info, msgspec.inspect.StructType):
+                inner = build(info.cls)
+                if inner:
+                    terms.append(f"{inner}({attr})")
+            elif isinstance(info, msgspec.inspect.ListType):
+                item = _unwrap(info.item_type)
+                if isinstance(item, msgspec.inspect.FloatType):
+                    terms.append(f"_sum({attr})")
+                elif isinstance(item, msgspec.inspect.StructType):
+                    inner = build(item.cls)
+                    if inner:
+                        terms.append(f"_sum(_map({inner}, {attr}))")
+                elif not isinstance(item, _NO_FLOATS):
+                    terms.append(f"_walk({attr})")
+            elif not isinstance(info, _NO_FLOATS):
+                terms.append(f"_walk({attr})")
+        if not terms:
+            return None
+        exec(f"def {name}(o):\n    return 0.0 + " + " + ".join(terms) + "\n", scope)  # noqa: S102 - generated from the record's own fields
+        done[struct] = name
+        return name
+
+    scope["_walk"] = lambda v: 0.0 if _walk_non_finite(v, "$") is None else math.nan
+    top = build(cls)
+    return scope[top] if top else (lambda o: 0.0)
+
+
+_NO_FLOATS = (msgspec.inspect.IntType, msgspec.inspect.BoolType, msgspec.inspect.StrType, msgspec.inspect.BytesType,
+              msgspec.inspect.EnumType, msgspec.inspect.LiteralType)
 
 
 def encode(obj: Any) -> bytes:

@@ -16,6 +16,13 @@ lockstep each one is consumed at the same tick, in the same order, every run.
 Lockstep: before consuming tick T, call `wait_for({player: seq, ...}, timeout)` with the
 teammates' latest sent sequence numbers (after tick T-1); it returns once all of those messages
 have physically arrived, so `receive(T, ...)` sees everything due by T.
+
+Plausibility: a physically arrived message is refused before the radio sees it when its key,
+team, header or body is malformed, when its send time is not that of its send tick, when it was
+sent more than `TEAM_MESSAGE_FUTURE_TICKS` ahead of the receiver's tick, or when its sequence
+number runs ahead of the one message per tick its sender could have sent since its last one (a
+forged sequence number of 2**32 - 1 then changes nothing). Refusals are counted per reason and,
+with a `Rejections`, per key with the first few logged verbatim.
 """
 
 from __future__ import annotations
@@ -31,7 +38,9 @@ from typing import Any
 
 import zenoh
 
+from spl.intake import Rejections
 from spl.messages import TeamMessageIn, TeamMessageOut, TeamMessagesIn
+from spl.plausibility import TEAM_MESSAGE_FUTURE_TICKS
 from teamcomm.budget import FixedRatePolicy, SendPolicy
 from teamcomm.events import CORRUPTED, DELIVERED, DROPPED, DUPLICATED, REJECTED, RX, SENT, TX, TeamCommEvent
 from teamcomm.message import (
@@ -40,6 +49,8 @@ from teamcomm.message import (
     Peek,
     RejectReason,
     TeamMessageDecoder,
+    _Reject,
+    decode_unchecked,
     encode,
     peek,
     send_time_ms,
@@ -89,6 +100,7 @@ class TeamChannel:
         players_per_team: int = 4,
         teammate_timeout_s: float = DEFAULT_TEAMMATE_TIMEOUT_S,
         prefix: str = "spl",
+        rejections: Rejections | None = None,
     ):
         if not 1 <= player <= MAX_PLAYER:
             raise ValueError(f"player must be 1..{MAX_PLAYER}, got {player}")
@@ -107,7 +119,10 @@ class TeamChannel:
         self._seq = 0
         self._inbox: deque[tuple[str, bytes]] = deque()
         self._arrival = threading.Event()
-        self._arrived: dict[int, tuple[int, int]] = {}  # player -> (highest sequence, its send time ms)
+        self._arrived: dict[int, tuple[int, int, int]] = {}  # player -> (highest sequence, its send time ms, its tick)
+        self._now_tick: int | None = None
+        """The receiver's current tick (from `receive` and `wait_for`), for the future-tick check."""
+        self.rejections = rejections
         self._due: list[tuple[int, int, int, int, int, _Due]] = []
         self._order = itertools.count()
         self._immediate: list[TeamCommEvent] = []
@@ -185,9 +200,12 @@ class TeamChannel:
             return None
         return parts[0], int(parts[1])
 
-    def _reject_now(self, reason: RejectReason, sender: str, sequence: int = 0, size: int = 0) -> None:
+    def _reject_now(self, reason: RejectReason, sender: str, sequence: int = 0, size: int = 0, key: str = "", data: bytes = b"",
+                    detail: str = "") -> None:
         self.decoder.reject(reason)
         self.counters["rejected"] += 1
+        if self.rejections is not None:
+            self.rejections.refuse(key or self.subscription_key, reason.value, data, detail or reason.value)
         self._immediate.append(
             TeamCommEvent(kind=REJECTED, side=RX, reason=reason.value, sender=sender, receiver=self.robot, sequence=sequence, size=size)
         )
@@ -199,22 +217,35 @@ class TeamChannel:
             key, data = inbox.popleft()
             parsed = self._parse_key(key)
             if parsed is None:
-                self._reject_now(RejectReason.BAD_KEY, key, size=len(data))
+                self._reject_now(RejectReason.BAD_KEY, key, size=len(data), key=key, data=data)
                 continue
             key_team, key_player = parsed
             if key_team == self.team and key_player == self.player:
                 continue  # our own message, echoed by the session
             sender = robot_id(key_team, key_player)
             if key_team != self.team:
-                self._reject_now(RejectReason.WRONG_TEAM, sender, size=len(data))
+                self._reject_now(RejectReason.WRONG_TEAM, sender, size=len(data), key=key, data=data)
                 continue
             pk = peek(data)
             if not isinstance(pk, Peek):
-                self._reject_now(pk, sender, size=len(data))
+                self._reject_now(pk, sender, size=len(data), key=key, data=data)
                 continue
             prev = self._arrived.get(key_player)
+            implausible = self._implausible(pk, prev)
+            if implausible is not None:
+                reason, detail = implausible
+                self._reject_now(reason, sender, pk.sequence, len(data), key=key, data=data, detail=detail)
+                continue
+            try:
+                decode_unchecked(data)  # the body too, before the radio counts the message as sent
+            except _Reject as r:
+                self._reject_now(r.reason, sender, pk.sequence, len(data), key=key, data=data)
+                continue
+            except Exception:  # noqa: BLE001 - a malformed message must never raise
+                self._reject_now(RejectReason.OUT_OF_RANGE, sender, pk.sequence, len(data), key=key, data=data)
+                continue
             if prev is None or pk.sequence > prev[0] or pk.send_time_ms > prev[1]:
-                self._arrived[key_player] = (pk.sequence, pk.send_time_ms)
+                self._arrived[key_player] = (pk.sequence, pk.send_time_ms, pk.tick)
             fates = self.radio.fates(sender, self.robot, pk.sequence, pk.tick, pk.send_time_ms, first_contact_silent=True)
             if not fates:
                 self._reject_now(RejectReason.DUPLICATE_SEQUENCE, sender, pk.sequence, len(data))
@@ -226,11 +257,25 @@ class TeamChannel:
                 for d in fate.deliveries:
                     self._push(d.delivery_tick, _Due(key_player, fate.sequence, d.copy, fate.send_tick, data, fate, d.flipped_bits))
 
+    def _implausible(self, pk: Peek, prev: tuple[int, int, int] | None) -> tuple[RejectReason, str] | None:
+        """Why a physically arrived message cannot be its sender's, or None (see the module doc)."""
+        if abs(pk.send_time_ms - pk.tick * 10) > 10:
+            return RejectReason.IMPLAUSIBLE_TIME, f"send time {pk.send_time_ms} ms at tick {pk.tick}"
+        if self._now_tick is not None and pk.tick > self._now_tick + TEAM_MESSAGE_FUTURE_TICKS:
+            return RejectReason.FUTURE_TICK, f"sent at tick {pk.tick}, received at tick {self._now_tick}"
+        if prev is None:
+            if pk.sequence > pk.tick + 1:
+                return RejectReason.SEQUENCE_JUMP, f"sequence {pk.sequence} by tick {pk.tick}"
+        elif pk.sequence > prev[0] and pk.sequence - prev[0] > max(1, pk.tick - prev[2]):
+            return RejectReason.SEQUENCE_JUMP, f"sequence {pk.sequence} at tick {pk.tick} after {prev[0]} at tick {prev[2]}"
+        return None
+
     def _push(self, tick: int, due: _Due) -> None:
         heapq.heappush(self._due, (tick, due.player, due.sequence, due.copy, next(self._order), due))
 
     def receive(self, tick: int, sim_time: float) -> tuple[TeamMessagesIn, list[TeamCommEvent]]:
         """Messages consumed at this tick and the latest one per teammate; the receiver's events."""
+        self._now_tick = tick
         self._drain()
         events = self._immediate
         for e in events:
@@ -279,10 +324,13 @@ class TeamChannel:
         got = self._arrived.get(player)
         return got[0] if got else 0
 
-    def wait_for(self, seqs_by_player: Mapping[int, int], timeout: float) -> bool:
+    def wait_for(self, seqs_by_player: Mapping[int, int], timeout: float, tick: int | None = None) -> bool:
         """Wait (wall clock, at most `timeout` s) until every teammate message with a sequence
         number up to the given one per player has physically arrived. False on timeout, with
-        `last_wait_missing` naming the players still short (player -> sequence awaited)."""
+        `last_wait_missing` naming the players still short (player -> sequence awaited). `tick`
+        is the receiver's tick (for the plausibility of what arrives meanwhile)."""
+        if tick is not None:
+            self._now_tick = tick
         deadline = time.monotonic() + timeout
         while True:
             self._arrival.clear()

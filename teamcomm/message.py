@@ -78,6 +78,9 @@ class RejectReason(str, enum.Enum):
     STALE_SEQUENCE = "stale_sequence"
     DUPLICATE_SEQUENCE = "duplicate_sequence"
     BAD_KEY = "bad_key"
+    SEQUENCE_JUMP = "sequence_jump"
+    FUTURE_TICK = "future_tick"
+    IMPLAUSIBLE_TIME = "implausible_time"
 
 
 # ---- field definitions --------------------------------------------------------------------------

@@ -45,6 +45,11 @@ def main(argv: list[str] | None = None) -> int:
     if name not in COMMANDS:
         print(f"spl: unknown command {name!r} (spl --help lists the commands)", file=sys.stderr)
         return 2
+    launcher = os.environ.pop("SPL_LAUNCHER_PID", "")
+    if launcher.isdigit():
+        from spl.cliutil import die_with_parent
+
+        die_with_parent(int(launcher))  # started by `spl match`: never outlive it
     module = importlib.import_module(COMMANDS[name][0])
     profile_dir = os.environ.get("SPL_PROFILE")
     try:

@@ -5,11 +5,20 @@ Processes: the field server (listens on a loopback port), the game controller an
 names any that never comes, shows a progress line while the match runs, carries on without an
 agent that dies during the match, and prints a summary at the end (one JSON object on stdout
 with `--json`). Ctrl-C or SIGTERM stops every process so that each finishes its log.
+
+The run folder is locked by its launcher (a second launch with the same `--match-id` is
+refused) and must not hold another match's logs. Every process it starts gets SIGTERM when the
+launcher goes away (Linux parent-death signal). Exit codes: 0 the match was played to its end and
+every process ended normally; 1 the match did not reach its end (`game_over: false`, `reason`
+says why: a process that crashed or left, a team that lost every robot, a stop request); 3 the
+match reached its end but a process failed (an agent that died of an exception); 2 bad options;
+130 interrupted. Failures are listed in the summary (`failures`) and named on stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import fcntl
 import json
 import os
 import signal
@@ -22,7 +31,9 @@ import time
 from spl.messages import GameState
 from logs.recorder import Shutdown, install_shutdown
 from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, Endpoints, Keys, agent_role, check_match_id, free_port, open_session, port_in_use
-from spl.cliutil import ArgumentParser, fail, non_negative_int, positive_float
+from spl.cliutil import ArgumentParser, check_writable_dir, fail, non_negative_float, non_negative_int, positive_float, run_folder
+from spl.intake import Rejections
+from spl.plausibility import check_frame_time, check_game_state
 from spl.protocol import MatchStatus
 from spl.records import RecordError, unpack
 from teamcomm.netem import add_radio_arguments, radio_config_from_args
@@ -48,6 +59,23 @@ DEFAULT_PERCEPTION = "vision"
 DEFAULT_WORLD_MODEL = "ukf"
 AGENT_NICENESS = 15
 """Agents run at a lower CPU priority than the field server and game controller (see ARCHITECTURE.md)."""
+INJECTED_CRASH_CODE = 3
+"""Exit code of an agent that ends by `--crash-at-tick` (fault injection: expected, not a failure)."""
+LOCK_NAME = ".launcher.lock"
+
+
+class _Discard:
+    """A text stream that drops what is written (the launcher's terminal is the user's)."""
+
+    def write(self, text: str) -> int:
+        return len(text)
+
+    def flush(self) -> None:
+        pass
+
+
+class RunFolderBusy(RuntimeError):
+    """The run folder belongs to another launcher, or holds another match's logs."""
 
 
 def parser() -> argparse.ArgumentParser:
@@ -55,7 +83,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=non_negative_int, default=1, help="match seed (same seed, same lockstep match)")
     p.add_argument("--half-seconds", type=positive_float, default=120.0, help="playing time per half in s (SPL: 600)")
     p.add_argument("--halves", type=int, choices=(1, 2), default=2)
-    p.add_argument("--ready-seconds", type=float, default=15.0, help="time to walk to kick-off positions (s)")
+    p.add_argument("--ready-seconds", type=non_negative_float, default=15.0, help="time to walk to kick-off positions (s)")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--perception", choices=("oracle", "vision"), default=DEFAULT_PERCEPTION,
                    help="percept provider: rendered camera images + vision, or the oracle (fast games)")
@@ -73,7 +101,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs", help="folder for recordings (default runs/)")
     p.add_argument("--match-id", default=None, help="default: derived from the seed and the time")
     p.add_argument("--port", type=int, default=0, help="loopback port of the field server (default: a free one)")
-    p.add_argument("--start-timeout", type=float, default=90.0, help="s to wait for every process before kick-off")
+    p.add_argument("--start-timeout", type=positive_float, default=90.0, help="s to wait for every process before kick-off")
     p.add_argument("--json", action="store_true", help="print only one JSON summary object on stdout")
     p.add_argument("--restart-crashed", action="store_true",
                    help="restart an agent whose process dies during the match; it re-enters from the sideline")
@@ -86,7 +114,8 @@ class Launcher:
     def __init__(self, args: argparse.Namespace) -> None:
         self.args = args
         self.match_id = args.match_id or f"m{args.seed}-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid() % 10000}"
-        self.run_dir = os.path.join(args.out, self.match_id)
+        self.run_dir = run_folder(args.out, self.match_id)
+        self._lock_fd: int | None = None
         self.procs: dict[str, subprocess.Popen] = {}
         self.exit_reported: set[str] = set()
         self.alive: set[str] = set()
@@ -98,16 +127,49 @@ class Launcher:
         self.agent_argv: dict[str, list[str]] = {}
         self.restarts: dict[str, int] = {a: 0 for a in self.agents}
         self.restart_logs: dict[str, list[str]] = {a: [] for a in self.agents}
+        self.rejections = Rejections("spl match", stream=_Discard())
+        """Refusals of the launcher's own subscriptions (progress display only): counted, not printed."""
 
     def say(self, text: str) -> None:
         self.messages.append(text)
         print(text, file=sys.stderr, flush=True)
 
+    def lock_run_folder(self) -> None:
+        """Create the run folder and hold its lock for the launcher's lifetime (RunFolderBusy if
+        another launcher holds it or it holds another match's logs)."""
+        try:
+            check_writable_dir(self.run_dir)
+        except ValueError as exc:
+            raise RunFolderBusy(str(exc)) from None
+        path = os.path.join(self.run_dir, LOCK_NAME)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            try:
+                owner = os.read(fd, 32).decode(errors="replace").strip() or "?"
+            finally:
+                os.close(fd)
+            raise RunFolderBusy(f"the run folder {self.run_dir} is in use by another launcher (pid {owner}); choose another --match-id") from None
+        if any(n.endswith(".mcap") or n.endswith(".summary.json") for n in os.listdir(self.run_dir)):
+            os.close(fd)
+            raise RunFolderBusy(f"the run folder {self.run_dir} already holds a match's logs; choose another --match-id")
+        os.ftruncate(fd, 0)
+        os.write(fd, str(os.getpid()).encode())
+        self._lock_fd = fd
+
+    def release(self) -> None:
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
+
     def _spawn(self, name: str, argv: list[str], nice: int = 0) -> None:
         log = open(os.path.join(self.run_dir, f"{name}.log"), "w")
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        # the child asks for SIGTERM when this launcher goes away (`spl.cliutil.die_with_parent`)
+        env = dict(os.environ, PYTHONUNBUFFERED="1", SPL_LAUNCHER_PID=str(os.getpid()))
         self.procs[name] = subprocess.Popen([sys.executable, "-m", "tools.cli", *argv], stdout=log, stderr=subprocess.STDOUT, env=env,
                                             start_new_session=True, preexec_fn=(lambda: os.nice(nice)) if nice else None)
+        log.close()
 
     def _on_alive(self, sample) -> None:
         role = str(sample.key_expr).split("/alive/", 1)[1]
@@ -118,9 +180,12 @@ class Launcher:
                 self.alive.discard(role)
 
     def _on_status(self, sample) -> None:
+        data = sample.payload.to_bytes()
         try:
-            st = unpack(MatchStatus, sample.payload.to_bytes())
-        except RecordError:
+            st = unpack(MatchStatus, data)
+            check_frame_time(st.tick, st.sim_time)
+        except RecordError as exc:
+            self.rejections.refuse(str(sample.key_expr), exc, data)
             return
         with self.lock:
             self.status = st
@@ -168,7 +233,6 @@ class Launcher:
 
     def run(self) -> dict:
         a = self.args
-        os.makedirs(self.run_dir, exist_ok=True)
         port = a.port or free_port()
         if a.port and port_in_use("127.0.0.1", port):
             raise BusError(f"port {port} is in use")
@@ -263,9 +327,12 @@ class Launcher:
         return (gs.team_info("blue").score, gs.team_info("red").score)
 
     def _on_game_state(self, sample) -> None:
+        data = sample.payload.to_bytes()
         try:
-            gs = unpack(GameState, sample.payload.to_bytes())
-        except RecordError:
+            gs = unpack(GameState, data)
+            check_game_state(gs)
+        except RecordError as exc:
+            self.rejections.refuse(str(sample.key_expr), exc, data)
             return
         with self.lock:
             self.game_state = gs
@@ -305,11 +372,44 @@ class Launcher:
         except (OSError, ValueError):
             return {}
 
+    def _why(self, name: str, code: int | None, summary: dict) -> str:
+        if code is not None and code < 0:
+            try:
+                sig = signal.Signals(-code).name
+            except ValueError:
+                sig = f"signal {-code}"
+            return f"killed by {sig}"
+        status = summary.get("status", "")
+        error = summary.get("error", "")
+        if status and status != "finished":
+            return f"{status}: {error}" if error else status
+        tail = self._tail(name)
+        return f"exit code {code}: {tail}" if tail else f"exit code {code}"
+
+    def failures(self, field: dict, gc: dict) -> list[dict]:
+        """Every process that did not end normally, the one that ended the match first."""
+        out = []
+        crash = {spec.partition("@")[0] for spec in self.args.crash_agent}
+        fs_code = self.procs["field-server"].returncode if "field-server" in self.procs else None
+        gc_code = self.procs["gamecontroller"].returncode if "gamecontroller" in self.procs else None
+        if gc_code not in (0, None) or gc.get("status") in ("crashed", "error", "timeout"):
+            out.append({"process": "gamecontroller", "exit_code": gc_code, "why": self._why("gamecontroller", gc_code, gc)})
+        if fs_code not in (0, None) or field.get("status") != "finished":
+            why = self._why("field-server", fs_code, field) if field else f"ended without a summary ({self._why('field-server', fs_code, {})})"
+            out.append({"process": "field-server", "exit_code": fs_code, "why": why})
+        for name, p in self.procs.items():
+            if name in ("field-server", "gamecontroller"):
+                continue
+            code = p.returncode
+            base = name.split("-restart")[0]
+            if code in (0, None) or (code == INJECTED_CRASH_CODE and base in crash and name == base):
+                continue
+            out.append({"process": name, "exit_code": code, "why": self._why(name, code, self._read(f"{name}.summary.json"))})
+        return out
+
     def _summary(self, wall: float) -> dict:
         field = self._read("field.summary.json")
         gc = self._read("gamecontroller.summary.json")
-        if field.get("status") not in ("finished",):
-            raise RuntimeError(f"the field server ended with status {field.get('status', 'unknown')}: {field.get('error') or self._tail('field-server')}")
         agents = {}
         for name in self.agents:
             s = self._read(f"{name}.summary.json")
@@ -318,7 +418,8 @@ class Launcher:
             tc = s.get("teamcomm") or {}
             agents[name] = {"frames": frames, "restarts": self.restarts[name], "exit_code": code, "falls": int(field.get("falls", {}).get(name, 0)),
                             "crashed": name in field.get("lost_agents", []) or code not in (0, None),
-                            "teamcomm": {k: int(tc.get(k, 0)) for k in ("sent", "delivered", "dropped", "rejected")}}
+                            "teamcomm": {k: int(tc.get(k, 0)) for k in ("sent", "delivered", "dropped", "rejected")},
+                            "rejected": int((s.get("rejected") or {}).get("total", 0))}
         logs = {name: os.path.join(self.run_dir, f"{name}.mcap") for name in self.agents}
         for name, extra in self.restart_logs.items():
             for i, path in enumerate(extra, start=1):
@@ -327,6 +428,12 @@ class Launcher:
         logs["gamecontroller"] = os.path.join(self.run_dir, "gamecontroller.mcap")
         sim = float(field.get("sim_seconds", 0.0))
         score = gc.get("score", {"blue": 0, "red": 0})
+        failures = self.failures(field, gc)
+        game_over = bool(gc.get("game_over", False)) and field.get("status") == "finished"
+        reason = ""
+        if not game_over:
+            first = next((f for f in failures if f["process"] in ("gamecontroller", "field-server")), failures[0] if failures else None)
+            reason = f"{first['process']}: {first['why']}" if first else "the game did not reach its end"
         return {
             "match_id": self.match_id, "seed": self.args.seed, "mode": self.args.mode, "perception": self.args.perception,
             "world_model": self.args.world_model, "motion": self.args.motion, "team_policy": self.args.team_policy,
@@ -334,8 +441,20 @@ class Launcher:
             "goals": field.get("goals", []), "sim_seconds": sim, "wall_seconds": round(wall, 3),
             "real_time_factor": round(sim / wall, 3) if wall > 0 else 0.0, "logs": logs,
             "ball_trajectory_sha256": field.get("ball_trajectory_sha256", ""), "agents": agents,
-            "game_over": bool(gc.get("game_over", False)),
+            "game_over": game_over, "reason": reason, "failures": failures,
+            "rejected": {"field-server": int((field.get("rejected") or {}).get("total", 0)),
+                         "gamecontroller": int((gc.get("rejected") or {}).get("total", 0)),
+                         "agents": sum(a["rejected"] for a in agents.values()),
+                         "launcher": self.rejections.count()},
         }
+
+
+def exit_code(summary: dict) -> int:
+    """0: played to its end, nothing failed; 1: the match did not reach its end; 3: it did, but a
+    process failed."""
+    if not summary["game_over"]:
+        return 1
+    return 3 if summary["failures"] else 0
 
 
 def print_summary(s: dict) -> None:
@@ -348,6 +467,11 @@ def print_summary(s: dict) -> None:
     lost = [n for n, a in s["agents"].items() if a["crashed"]]
     if lost:
         print(f"  agents that stopped during the match: {', '.join(lost)}")
+    if not s["game_over"]:
+        print(f"  the match did not reach its end: {s['reason']}")
+    refused = sum(s["rejected"].values())
+    if refused:
+        print(f"  messages refused: {refused} ({', '.join(f'{k} {v}' for k, v in s['rejected'].items() if v)})")
     print(f"  logs in {os.path.dirname(s['logs']['field'])}")
 
 
@@ -362,8 +486,7 @@ def command(argv: list[str]) -> int:
             raise ValueError(f"unknown robot {bad[0]!r} in --agents (use blue-1..blue-4, red-1..red-4)" if bad else "--agents is empty")
         if not (0 <= args.port <= 65535):
             raise ValueError(f"port must be 0..65535, got {args.port}")
-        if args.ready_seconds < 0:
-            raise ValueError(f"ready time must be >= 0, got {args.ready_seconds}")
+        check_writable_dir(args.out)
         try:
             radio_config_from_args(args, seed=args.seed)
         except (ValueError, OSError) as exc:
@@ -380,8 +503,12 @@ def command(argv: list[str]) -> int:
                 raise ValueError(f"bad --crash-agent {spec!r} (expected NAME@TICK with a robot taking part)")
     except ValueError as exc:
         return fail("spl match", str(exc))
-    install_shutdown()
     launcher = Launcher(args)
+    try:
+        launcher.lock_run_folder()
+    except RunFolderBusy as exc:
+        return fail("spl match", str(exc))
+    install_shutdown()
     try:
         summary = launcher.run()
     except (KeyboardInterrupt, Shutdown):
@@ -391,8 +518,15 @@ def command(argv: list[str]) -> int:
     except (RuntimeError, BusError) as exc:
         launcher.terminate()
         return fail("spl match", str(exc), code=1)
+    finally:
+        launcher.release()
     if args.json:
         print(json.dumps(summary))
     else:
         print_summary(summary)
-    return 0
+    code = exit_code(summary)
+    for f in summary["failures"]:
+        print(f"spl match: error: {f['process']} {f['why']}", file=sys.stderr)
+    if not summary["game_over"]:
+        print(f"spl match: error: the match did not reach its end ({summary['reason']})", file=sys.stderr)
+    return code

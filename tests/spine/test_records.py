@@ -88,9 +88,12 @@ def test_non_finite_floats_are_null_in_json_and_read_back_as_nan():
         assert math.isnan(back.sensors.odometry_x) and math.isnan(back.sensors.odometry_y)
         assert back.sensors.joint_angles[0] == 0.1 and all(math.isnan(v) for v in back.sensors.joint_angles[1:])
         assert back.tick == 7
-    # MessagePack carries them as they are
-    packed = unpack(SensorFrame, pack(sf)).sensors
-    assert packed.odometry_x == math.inf and math.isnan(packed.odometry_y) and packed.joint_angles[2] == -math.inf
+    # on the bus (MessagePack) they are refused at the receiver, naming the first one
+    with pytest.raises(RecordError, match=r"not a finite number at `\$\.sensors\.joint_angles\[1\]`") as err:
+        unpack(SensorFrame, pack(sf))
+    assert err.value.reason == "non_finite"
+    with pytest.raises(RecordError, match=r"\$\.sensors\.odometry_x"):
+        unpack(SensorFrame, pack(SensorFrame(sensors=SensorReadings(odometry_x=-math.inf))))
 
 
 def test_null_in_nested_lists_of_records_is_nan():
