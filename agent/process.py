@@ -21,7 +21,7 @@ from agent.runtime import AgentRuntime
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, Keys, check_endpoint, check_match_id, open_session
-from spl.cliutil import ArgumentParser, fail, positive_float, prepare_out_dir
+from spl.cliutil import ArgumentParser, InjectedFault, fail, positive_float, prepare_out_dir
 from spl.intake import Rejections
 from teamcomm.budget import make_policy
 from teamcomm.channel import TeamChannel
@@ -46,6 +46,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
     p.add_argument("--listen", action="append", default=[], help="Zenoh endpoint to listen on (repeatable)")
     p.add_argument("--crash-at-tick", default="", help="fault injection: exit abruptly at this tick (or 'start': before joining)")
+    p.add_argument("--raise-at-tick", type=int, default=-1, help="fault injection: die of an exception at this tick")
     p.add_argument("--frame-timeout", type=positive_float, default=60.0, help="s to wait for a frame before giving up")
     p.add_argument("--teammates", default="1,2,3,4", help="players of this team taking part (team messages)")
     p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
@@ -160,6 +161,8 @@ def command(argv: list[str]) -> int:
         interface = SimulatorInterface(runtime, link, args.mode, args.frame_timeout, camera=camera, team=team, recorder=recorder,
                                        image_log_period=args.log_images)
         while interface.run_tick():
+            if interface.last_tick == args.raise_at_tick:
+                raise InjectedFault(f"fault injection at tick {interface.last_tick}")
             if crash_tick >= 0 and interface.last_tick >= crash_tick:
                 recorder.close()  # the log so far stays readable; the process then dies abruptly
                 os._exit(3)

@@ -7,11 +7,10 @@ import os
 import sys
 import traceback
 
-from field_server.server import FieldServer, MatchStopped, ParticipantMissing, ServerConfig, TeamLost
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, check_endpoint, check_match_id, open_session
-from spl.cliutil import ArgumentParser, fail, prepare_out_dir, write_json_atomic
+from spl.cliutil import ArgumentParser, fail, non_negative_float, positive_float, prepare_out_dir, write_json_atomic
 
 ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
 
@@ -25,8 +24,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs")
     p.add_argument("--connect", action="append", default=[])
     p.add_argument("--listen", action="append", default=[])
-    p.add_argument("--start-timeout", type=float, default=60.0)
-    p.add_argument("--command-timeout", type=float, default=30.0)
+    p.add_argument("--start-timeout", type=positive_float, default=60.0)
+    p.add_argument("--command-timeout", type=positive_float, default=30.0)
+    p.add_argument("--team-lost-timeout", type=non_negative_float, default=10.0,
+                   help="wall s a team may have no robot left (a restart may bring one back) before the match ends")
+    p.add_argument("--raise-at-tick", type=int, default=-1, help="fault injection: die of an exception at this tick")
     return p
 
 
@@ -46,9 +48,13 @@ def command(argv: list[str]) -> int:
         out_dir = prepare_out_dir(args.out, args.match_id)
     except ValueError as exc:
         return fail("spl field-server", str(exc))
+    # the physics (and its banner on stderr) only once the options are known to be good
+    from field_server.server import FieldServer, MatchStopped, ParticipantMissing, ServerConfig, TeamLost
+
     install_shutdown()
     config = ServerConfig(match_id=args.match_id, seed=args.seed, mode=args.mode, agents=agents,
-                          start_timeout=args.start_timeout, command_timeout=args.command_timeout, out_dir=out_dir)
+                          start_timeout=args.start_timeout, command_timeout=args.command_timeout, out_dir=out_dir,
+                          team_lost_timeout=args.team_lost_timeout, raise_at_tick=args.raise_at_tick)
     try:
         recorder = Recorder(os.path.join(out_dir, "field.mcap"), metadata={
             "match_id": args.match_id, "seed": args.seed, "mode": args.mode, "agents": ",".join(agents), "software_version": __version__})

@@ -22,6 +22,7 @@ from spl.messages import GameState
 from field_server.referee import AutoReferee
 from field_server.world import TICK_SECONDS, FieldWorld, WalkNoise
 from logs.recorder import Recorder
+from spl.cliutil import InjectedFault
 from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, Keys, Waker, agent_role, undeclare_all
 from spl.intake import Rejections
 from spl.messages import MotionCommand
@@ -68,6 +69,8 @@ class ServerConfig:
     """Wall s a team that started with robots may have none active (a restart may bring one
     back) before the match ends as lost."""
     out_dir: str = "runs"
+    raise_at_tick: int = -1
+    """Fault injection: die of an exception at this tick (-1: never)."""
 
 
 class ParticipantMissing(RuntimeError):
@@ -459,6 +462,8 @@ class FieldServer:
         t0 = time.perf_counter()
         if self.stop_requested.is_set():
             raise MatchStopped("stopped by a control/stop request")
+        if self.tick == self.config.raise_at_tick:
+            raise InjectedFault(f"fault injection at tick {self.tick}")
         if self.lost:
             self._check_teams()
         if self.lost and self.config.readmit:

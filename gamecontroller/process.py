@@ -25,7 +25,7 @@ from gamecontroller.state_machine import GameController, MatchRules
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, undeclare_all, Endpoints, Keys, check_endpoint, check_match_id, open_session
-from spl.cliutil import ArgumentParser, fail, non_negative_float, positive_float, prepare_out_dir, write_json_atomic
+from spl.cliutil import ArgumentParser, InjectedFault, fail, non_negative_float, positive_float, prepare_out_dir, write_json_atomic
 from spl.intake import Rejections
 from spl.plausibility import check_frame_time, check_referee_event
 from spl.protocol import GC_PERIOD_TICKS, ClockFrame, ControllerReply, RefereeEvent
@@ -47,6 +47,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--connect", action="append", default=[])
     p.add_argument("--listen", action="append", default=[])
     p.add_argument("--idle-timeout", type=positive_float, default=120.0, help="s without a clock frame before giving up")
+    p.add_argument("--raise-at-tick", type=int, default=-1, help="fault injection: die of an exception at the clock frame of this tick")
     return p
 
 
@@ -69,6 +70,7 @@ class ControllerNode:
         ]
         self.token = session.liveliness().declare_token(keys.alive(GAMECONTROLLER_ROLE))
         self.last_publish = -1e9
+        self.raise_at_tick = -1
 
     def _on_server(self, sample: zenoh.Sample) -> None:
         if sample.kind == zenoh.SampleKind.PUT:
@@ -100,6 +102,8 @@ class ControllerNode:
             self.rejections.refuse(self.keys.gc_clock, exc, data)
             return False
         self.last_tick, self.last_time = clock.tick, clock.sim_time
+        if clock.tick == self.raise_at_tick:
+            raise InjectedFault(f"fault injection at tick {clock.tick}")
         for ev in clock.events:
             self.recorder.write("/referee", ev, clock.sim_time)
         changed, placements = self.gc.step(clock.sim_time, clock.events)
@@ -159,6 +163,7 @@ def command(argv: list[str]) -> int:
     try:
         session = open_session(Endpoints(listen=args.listen, connect=args.connect))
         node = ControllerNode(session, Keys(args.match_id), gc, recorder)
+        node.raise_at_tick = args.raise_at_tick
         node.run(args.idle_timeout)
     except (KeyboardInterrupt, Shutdown):
         status = "interrupted"

@@ -19,6 +19,8 @@ def command(argv: list[str]) -> int:
             out.append(summarize(f))
         except LogError as exc:
             return fail("spl log-info", str(exc), code=1)
+        except Exception as exc:  # noqa: BLE001 - a damaged file gets one line, never a traceback
+            return fail("spl log-info", f"{f}: not a readable MCAP file ({type(exc).__name__}: {exc})", code=1)
     if args.json:
         print(json.dumps(out if len(out) > 1 else out[0], indent=1))
         return 0

@@ -51,6 +51,10 @@ def non_negative_int(text: str) -> int:
     return v
 
 
+class InjectedFault(RuntimeError):
+    """Raised on purpose by `--raise-at-tick` (fault injection: a process that dies of an exception)."""
+
+
 def write_json_atomic(path: str, data: object) -> None:
     """Write JSON so a reader never sees a half-written file."""
     import json

@@ -63,9 +63,17 @@ def main(argv: list[str] | None = None) -> int:
                 return int(prof.runcall(module.command, rest) or 0)
             finally:
                 prof.dump_stats(os.path.join(profile_dir, f"{name}-{os.getpid()}.prof"))
-        return int(module.command(rest) or 0)
+        code = int(module.command(rest) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
+        return code
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        # the reader of stdout went away (`spl log-info ... | head`): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        print(f"spl {name}: error: output closed before the end (broken pipe)", file=sys.stderr)
+        return 141
 
 
 if __name__ == "__main__":

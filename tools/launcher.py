@@ -107,6 +107,8 @@ def parser() -> argparse.ArgumentParser:
                    help="restart an agent whose process dies during the match; it re-enters from the sideline")
     p.add_argument("--crash-agent", action="append", default=[], metavar="NAME@TICK",
                    help="fault injection: make an agent exit abruptly at a tick, e.g. red-3@1500 (or @start: before joining)")
+    p.add_argument("--raise-in", action="append", default=[], metavar="PROCESS@TICK",
+                   help="fault injection: make a process die of an exception at a tick (field-server, gamecontroller or an agent)")
     return p
 
 
@@ -223,9 +225,10 @@ class Launcher:
         self.restarts[name] += 1
         log_name = f"{name}-restart{self.restarts[name]}"
         argv = list(self.agent_argv[name])
-        if "--crash-at-tick" in argv:
-            i = argv.index("--crash-at-tick")
-            del argv[i:i + 2]
+        for flag in ("--crash-at-tick", "--raise-at-tick"):
+            if flag in argv:
+                i = argv.index(flag)
+                del argv[i:i + 2]
         self._spawn(log_name, argv + ["--log-name", log_name], nice=AGENT_NICENESS)
         self.restart_logs[name].append(os.path.join(self.run_dir, f"{log_name}.mcap"))
         self.exit_reported.discard(log_name)
@@ -238,8 +241,13 @@ class Launcher:
             raise BusError(f"port {port} is in use")
         endpoint = f"tcp/127.0.0.1:{port}"
         common = ["--match-id", self.match_id, "--out", self.run_dir]
+        raises = {spec.partition("@")[0]: spec.partition("@")[2] for spec in a.raise_in}
+        fault = lambda name: ["--raise-at-tick", raises[name]] if name in raises else []  # noqa: E731
+        # without restarts a team that lost every robot has lost them for good
+        team_lost = "10" if a.restart_crashed else "0"
         self._spawn("field-server", ["field-server", *common, "--seed", str(a.seed), "--mode", a.mode, "--listen", endpoint,
-                                     "--agents", ",".join(self.agents), "--start-timeout", str(a.start_timeout)])
+                                     "--agents", ",".join(self.agents), "--start-timeout", str(a.start_timeout),
+                                     "--team-lost-timeout", team_lost, *fault("field-server")])
         deadline = time.monotonic() + 30.0
         while True:
             code = self.procs["field-server"].poll()
@@ -258,7 +266,7 @@ class Launcher:
                 session.declare_subscriber(keys.status, self._on_status),
                 session.declare_subscriber(keys.game_state, self._on_game_state)]
         self._spawn("gamecontroller", ["gamecontroller", *common, "--connect", endpoint, "--half-seconds", str(a.half_seconds),
-                                       "--halves", str(a.halves), "--ready-seconds", str(a.ready_seconds)])
+                                       "--halves", str(a.halves), "--ready-seconds", str(a.ready_seconds), *fault("gamecontroller")])
         crash = {}
         for spec in a.crash_agent:
             name, _, tick = spec.partition("@")
@@ -272,6 +280,7 @@ class Launcher:
                     "--teammates", mates, "--team-policy", a.team_policy, "--log-images", str(a.log_images), *radio]
             if name in crash:
                 argv += ["--crash-at-tick", crash[name]]
+            argv += fault(name)
             for spec in a.agent_param:
                 robot, _, item = spec.partition(":")
                 if robot == name:
@@ -501,6 +510,10 @@ def command(argv: list[str]) -> int:
             name, sep, tick = spec.partition("@")
             if name not in agents or not sep or not (tick.isdigit() or tick == "start"):
                 raise ValueError(f"bad --crash-agent {spec!r} (expected NAME@TICK with a robot taking part)")
+        for spec in args.raise_in:
+            name, sep, tick = spec.partition("@")
+            if name not in [*agents, "field-server", "gamecontroller"] or not sep or not tick.isdigit():
+                raise ValueError(f"bad --raise-in {spec!r} (expected PROCESS@TICK: field-server, gamecontroller or a robot taking part)")
     except ValueError as exc:
         return fail("spl match", str(exc))
     launcher = Launcher(args)

@@ -1,5 +1,6 @@
 """Bad input gets a one-line error naming the problem and a non-zero exit."""
 
+import os
 import socket
 import subprocess
 import sys
@@ -50,3 +51,80 @@ def test_a_process_that_dies_before_kickoff_is_named(tmp_path):
 
     runs = list(tmp_path.glob("*/field.mcap"))
     assert runs and summarize(str(runs[0]))["finished"]
+
+
+@pytest.mark.parametrize("args, needle", [
+    (("match", "--ready-seconds", "nan"), "--ready-seconds: must be a number >= 0, got nan"),
+    (("match", "--ready-seconds", "inf"), "--ready-seconds: must be a number >= 0, got inf"),
+    (("match", "--out", "/proc/spl-no-such-folder"), "cannot create the folder /proc/spl-no-such-folder"),
+    (("gamecontroller", "--match-id", "m", "--ready-seconds", "nan"), "must be a number >= 0"),
+    (("gamecontroller", "--match-id", "m", "--out", "/proc"), "cannot create the folder /proc/m"),
+    (("field-server", "--match-id", "m", "--out", "/proc"), "cannot create the folder /proc/m"),
+    (("agent", "--team", "red", "--player", "1", "--match-id", "m", "--out", "/proc"), "cannot create the folder /proc/m"),
+])
+def test_bad_values_and_output_folders_are_refused_before_anything_starts(args, needle):
+    r = spl(*args, timeout=60)
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [r.stderr.strip()] and needle in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_an_output_folder_that_is_a_file_is_refused(tmp_path):
+    f = tmp_path / "a-file"
+    f.write_text("x")
+    r = spl("match", "--out", str(f), "--agents", "blue-1")
+    assert r.returncode == 2 and r.stderr.strip() == f"spl match: error: {f} is a file, not a folder"
+
+
+def _recorded_log(path, messages=2000):
+    from logs.recorder import Recorder
+    from spl.messages import GameState
+
+    rec = Recorder(str(path), metadata={"match_id": "x"}, flush_seconds=0.0)
+    for i in range(messages):
+        rec.write("/game_state", GameState(sequence=i), i * 0.01)
+    rec.close()
+    return path.read_bytes()
+
+
+def test_log_info_on_short_or_corrupt_files_says_one_line(tmp_path):
+    short = tmp_path / "short.mcap"
+    short.write_bytes(b"\x89MCAP")
+    good = _recorded_log(tmp_path / "good.mcap")
+    corrupt = bytearray(good)
+    for i in range(len(good) // 2, len(good) // 2 + 64):
+        corrupt[i] ^= 0x5A
+    (tmp_path / "corrupt.mcap").write_bytes(bytes(corrupt))
+    for name in ("short.mcap", "corrupt.mcap"):
+        r = spl("log-info", str(tmp_path / name))
+        assert r.returncode == 1 and "Traceback" not in r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and r.stderr.startswith(f"spl log-info: error: {tmp_path / name}")
+
+
+def test_log_info_into_a_closed_pipe_stops_with_one_line(tmp_path):
+    _recorded_log(tmp_path / "good.mcap", messages=10)
+    files = [str(tmp_path / "good.mcap")] * 1000  # far more output than a pipe holds
+    p = subprocess.Popen([sys.executable, "-m", "tools.cli", "log-info", *files], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p.stdout.readline()
+    p.stdout.close()  # what `| head -1` does
+    err = p.stderr.read()
+    assert p.wait(timeout=60) == 141
+    assert err.strip() == "spl log-info: error: output closed before the end (broken pipe)"
+
+
+def test_a_second_launcher_for_the_same_run_folder_is_refused(tmp_path):
+    from tools.launcher import Launcher, parser
+
+    first = Launcher(parser().parse_args(["--out", str(tmp_path), "--match-id", "same"]))
+    first.lock_run_folder()
+    try:
+        r = spl("match", "--out", str(tmp_path), "--match-id", "same", "--agents", "blue-1")
+        assert r.returncode == 2 and "Traceback" not in r.stderr
+        assert r.stderr.strip() == (f"spl match: error: the run folder {tmp_path / 'same'} is in use by another launcher "
+                                    f"(pid {os.getpid()}); choose another --match-id")
+        assert sorted(p.name for p in (tmp_path / "same").iterdir()) == [".launcher.lock"]  # nothing started
+    finally:
+        first.release()
+    (tmp_path / "same" / "field.mcap").write_bytes(b"")
+    r = spl("match", "--out", str(tmp_path), "--match-id", "same", "--agents", "blue-1")
+    assert r.returncode == 2 and "already holds a match's logs" in r.stderr
