@@ -16,7 +16,6 @@ BENCHMARKS = {
     "vision": "bench.vision",
     "localization": "bench.localization",
     "teamcomm": "bench.teamcomm",
-    "fuzz": "bench.fuzz",
 }
 
 

@@ -19,6 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "log-info": ("logs.info", "Summarize an MCAP log: channels, counts, time range"),
     "accuracy": ("tools.accuracy", "Agents' pose and ball errors against the truth in a match folder"),
     "bench": ("bench.run", "Benchmarks printing JSON figures (match, vision, teamcomm, ...)"),
+    "fuzz": ("tools.fuzz", "Hostile input against every receive path of every process (hypothesis), figures as JSON"),
     "vision": ("tools.vision.frame", "Run vision on a saved frame and print detections"),
     "vision-eval": ("tools.vision.evaluation", "Evaluate vision on rendered scenes against the truth"),
     "colortable": ("tools.vision.colortable_build", "Build the colour table from rendered frames"),

@@ -1,7 +1,7 @@
 """Hostile input at every process boundary: refused, counted, never obeyed, and the process goes on.
 
 The fuzz cases run each process's real receive code (on a stand-in session) with hypothesis;
-`SPL_FUZZ_EXAMPLES` sets the cases per receiver (default 150 here; `spl bench fuzz` runs 10 000).
+`SPL_FUZZ_EXAMPLES` sets the cases per receiver (default 150 here; `spl fuzz` runs 10 000).
 The named attacks are the ones a hostile tester used on the plain bus.
 """
 
@@ -14,7 +14,7 @@ import os
 import msgspec
 import pytest
 
-from bench.fuzz import RECEIVERS, FakeSample, FakeSession, fuzz
+from tools.fuzz import RECEIVERS, FakeSample, FakeSession, fuzz
 from spl.intake import Rejections
 from spl.messages import GameState, MotionCommand, TeamMessageOut
 from spl.protocol import ClockFrame, CommandFrame, ControllerReply, RefereeEvent, SensorFrame
@@ -185,7 +185,7 @@ def test_a_goal_the_ball_never_reached_is_refused(node):
 # ---- an agent ----------------------------------------------------------------------------------
 @pytest.fixture
 def agent():
-    from bench.fuzz import AgentGameState
+    from tools.fuzz import AgentGameState
 
     a = AgentGameState()
     a.interface.mode = "lockstep"
@@ -221,7 +221,7 @@ def test_a_forged_game_state_is_refused_and_the_real_one_used(agent):
 
 
 def test_sensor_frames_that_go_back_or_leap_ahead_are_refused():
-    from bench.fuzz import AgentSensors
+    from tools.fuzz import AgentSensors
 
     a = AgentSensors()
     a.interface.mode = "lockstep"
@@ -241,7 +241,7 @@ def test_sensor_frames_that_go_back_or_leap_ahead_are_refused():
 
 def test_a_stop_frame_while_the_field_server_stays_is_refused():
     from agent.interfaces.simulator import STOP_TICK
-    from bench.fuzz import AgentSensors
+    from tools.fuzz import AgentSensors
     import agent.interfaces.simulator as sim
 
     a = AgentSensors()

@@ -1,4 +1,4 @@
-"""`spl bench fuzz`: every receive path of every process against hostile input (hypothesis).
+"""`spl fuzz`: every receive path of every process against hostile input (hypothesis), figures as JSON.
 
 Each receiver is the real code a process runs on what arrives (the field server's command and
 reply handling, the game controller's clock handling, an agent's sensor-frame, truth, game-state
@@ -16,12 +16,14 @@ stand-in Zenoh session that delivers nothing by itself. Each case feeds it one m
 
 The property: the receiver never raises; whatever it accepts is finite and within the checks
 of `spl.plausibility`. Figures: cases, accepted, refused (per reason), microseconds per case.
-`run(["--examples", "10000"])` runs 10 000 cases per receiver (the default).
+`spl fuzz` runs 10 000 cases per receiver (`--examples N` for another number, `--only NAME`
+for one receiver); `tests/spine/test_hostile_input.py` runs the same receivers with fewer cases.
 """
 
 from __future__ import annotations
 
 import io
+import json
 import math
 import time
 from collections import Counter
@@ -31,7 +33,7 @@ import msgspec
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from spl.cliutil import ArgumentParser
+from spl.cliutil import ArgumentParser, positive_int
 from spl.intake import Rejections
 from spl.messages import GameState, MotionCommand, SensorReadings, TeamInfo, TeamMessageOut
 from spl.nao import JOINT_NAMES, WALK_MAX_OMEGA, WALK_MAX_VX, WALK_MAX_VY
@@ -605,17 +607,18 @@ def fuzz(name: str, examples: int, seed: int | None = 0) -> dict[str, Any]:
             "us_per_case": round(elapsed[0] / max(1, cases) * 1e6, 1)}
 
 
-def run(argv: list[str]) -> dict:
-    p = ArgumentParser(prog="spl bench fuzz", description="Hostile input against every receive path (hypothesis).")
-    p.add_argument("--examples", type=int, default=10_000, help="cases per receiver (default 10 000)")
-    p.add_argument("--only", choices=sorted(RECEIVERS), action="append", help="fuzz only these receivers")
+def command(argv: list[str]) -> int:
+    p = ArgumentParser(prog="spl fuzz", description="Hostile input against every receive path of every process (hypothesis).")
+    p.add_argument("--examples", type=positive_int, default=10_000, help="cases per receiver (default 10 000)")
+    p.add_argument("--only", choices=sorted(RECEIVERS), action="append", help="fuzz only these receivers (repeatable)")
     args = p.parse_args(argv)
-    out = {}
+    out: dict[str, Any] = {}
     t0 = time.monotonic()
     for name in args.only or RECEIVERS:
         out[name] = fuzz(name, args.examples)
     out["wall_seconds"] = round(time.monotonic() - t0, 1)
-    return out
+    print(json.dumps(out, indent=1))
+    return 0
 
 
-__all__ = ["run", "fuzz", "RECEIVERS", "FakeSession", "FakeSample"]
+__all__ = ["command", "fuzz", "RECEIVERS", "FakeSession", "FakeSample"]
