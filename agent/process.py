@@ -23,6 +23,7 @@ from spl import __version__
 from spl.bus import BusError, Endpoints, Keys, check_endpoint, check_match_id, open_session
 from spl.cliutil import ArgumentParser, InjectedFault, fail, positive_float, prepare_out_dir
 from spl.intake import Rejections
+from spl.security import Credentials
 from teamcomm.budget import make_policy
 from teamcomm.channel import TeamChannel
 from teamcomm.netem import add_radio_arguments, radio_config_from_args
@@ -47,6 +48,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--listen", action="append", default=[], help="Zenoh endpoint to listen on (repeatable)")
     p.add_argument("--crash-at-tick", default="", help="fault injection: exit abruptly at this tick (or 'start': before joining)")
     p.add_argument("--raise-at-tick", type=int, default=-1, help="fault injection: die of an exception at this tick")
+    p.add_argument("--credentials", default="", metavar="FILE",
+                   help="secure mode: this process's user and password (JSON) for the match's router (--connect)")
     p.add_argument("--frame-timeout", type=positive_float, default=60.0, help="s to wait for a frame before giving up")
     p.add_argument("--teammates", default="1,2,3,4", help="players of this team taking part (team messages)")
     p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
@@ -81,6 +84,7 @@ def command(argv: list[str]) -> int:
         check_match_id(args.match_id)
         for e in args.connect + args.listen:
             check_endpoint(e)
+        credentials = Credentials.load(args.credentials) if args.credentials else None
     except ValueError as exc:
         return fail("spl agent", str(exc))
     name = f"{args.team}-{args.player}"
@@ -151,7 +155,7 @@ def command(argv: list[str]) -> int:
             recorder.add_metadata("parameters", {"overrides": json.dumps(params, sort_keys=True)})
         rejections = Rejections(f"spl agent {name}", sink=recorder,
                                 clock=lambda: interface.last_frame.sim_time if interface is not None and interface.last_frame else 0.0)
-        session = open_session(Endpoints(listen=args.listen, connect=args.connect))
+        session = open_session(Endpoints(listen=args.listen, connect=args.connect), credentials=credentials)
         team = None
         if args.team_policy != "off":
             team = TeamChannel(session, args.match_id, args.team, args.player, radio=radio, policy=make_policy(args.team_policy),

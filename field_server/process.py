@@ -10,6 +10,7 @@ import traceback
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, check_endpoint, check_match_id, open_session
+from spl.security import Credentials
 from spl.cliutil import ArgumentParser, fail, non_negative_float, positive_float, prepare_out_dir, write_json_atomic
 
 ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
@@ -29,6 +30,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--team-lost-timeout", type=non_negative_float, default=10.0,
                    help="wall s a team may have no robot left (a restart may bring one back) before the match ends")
     p.add_argument("--raise-at-tick", type=int, default=-1, help="fault injection: die of an exception at this tick")
+    p.add_argument("--credentials", default="", metavar="FILE",
+                   help="secure mode: this process's user and password (JSON) for the match's router (--connect)")
     return p
 
 
@@ -42,6 +45,7 @@ def command(argv: list[str]) -> int:
         bad = [a for a in agents if a not in ALL_AGENTS]
         if bad or not agents:
             raise ValueError(f"unknown robot {bad[0]!r} in --agents (use blue-1..blue-4, red-1..red-4)" if bad else "--agents is empty")
+        credentials = Credentials.load(args.credentials) if args.credentials else None
     except ValueError as exc:
         return fail("spl field-server", str(exc))
     try:
@@ -65,7 +69,7 @@ def command(argv: list[str]) -> int:
     status = "finished"
     error = ""
     try:
-        session = open_session(Endpoints(listen=args.listen, connect=args.connect))
+        session = open_session(Endpoints(listen=args.listen, connect=args.connect), credentials=credentials)
         server = FieldServer(session, config, recorder)
         server.run()
     except (KeyboardInterrupt, Shutdown):

@@ -27,6 +27,7 @@ from spl import __version__
 from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, undeclare_all, Endpoints, Keys, check_endpoint, check_match_id, open_session
 from spl.cliutil import ArgumentParser, InjectedFault, fail, non_negative_float, positive_float, prepare_out_dir, write_json_atomic
 from spl.intake import Rejections
+from spl.security import Credentials
 from spl.plausibility import check_frame_time, check_referee_event
 from spl.protocol import GC_PERIOD_TICKS, ClockFrame, ControllerReply, RefereeEvent
 from spl.records import RecordError, pack, unpack
@@ -48,6 +49,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--listen", action="append", default=[])
     p.add_argument("--idle-timeout", type=positive_float, default=120.0, help="s without a clock frame before giving up")
     p.add_argument("--raise-at-tick", type=int, default=-1, help="fault injection: die of an exception at the clock frame of this tick")
+    p.add_argument("--credentials", default="", metavar="FILE",
+                   help="secure mode: this process's user and password (JSON) for the match's router (--connect)")
     return p
 
 
@@ -144,6 +147,7 @@ def command(argv: list[str]) -> int:
         rules = MatchRules(half_seconds=args.half_seconds, halves=args.halves, ready_seconds=args.ready_seconds,
                            set_seconds=args.set_seconds, first_kickoff=args.first_kickoff)
         gc = GameController(rules)
+        credentials = Credentials.load(args.credentials) if args.credentials else None
     except ValueError as exc:
         return fail("spl gamecontroller", str(exc))
     try:
@@ -161,7 +165,7 @@ def command(argv: list[str]) -> int:
     status = "finished"
     error = ""
     try:
-        session = open_session(Endpoints(listen=args.listen, connect=args.connect))
+        session = open_session(Endpoints(listen=args.listen, connect=args.connect), credentials=credentials)
         node = ControllerNode(session, Keys(args.match_id), gc, recorder)
         node.raise_at_tick = args.raise_at_tick
         node.run(args.idle_timeout)

@@ -139,24 +139,80 @@ def port_in_use(host: str, port: int) -> bool:
     return False
 
 
-def open_session(endpoints: Endpoints, lease_ms: int = 2000) -> zenoh.Session:
-    """A peer-mode session with explicit endpoints and multicast scouting off."""
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"peer"')
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    conf.insert_json5("listen/endpoints", json.dumps(endpoints.listen or ["tcp/127.0.0.1:0"]))
-    if endpoints.connect:
-        conf.insert_json5("connect/endpoints", json.dumps(endpoints.connect))
-    conf.insert_json5("transport/shared_memory/enabled", "false")
-    conf.insert_json5("transport/link/tx/lease", str(lease_ms))
-    for e in endpoints.listen:
-        m = re.match(r"^tcp/([^:]+):(\d+)$", e)
+LOOPBACK_HOSTS = ("127.", "localhost", "[::1]", "::1")
+
+
+def is_loopback(endpoint: str) -> bool:
+    """Whether an endpoint (`tcp/127.0.0.1:7447`) names a loopback address."""
+    host = endpoint.split("/", 1)[-1]
+    return host.startswith(LOOPBACK_HOSTS)
+
+
+def _check_listen(endpoints: list[str]) -> None:
+    for e in endpoints:
+        m = re.match(r"^(?:tcp|tls)/([^:]+):(\d+)$", e)
         if m and int(m.group(2)) != 0 and port_in_use(m.group(1), int(m.group(2))):
             raise BusError(f"cannot listen on {e}: port {m.group(2)} is in use")
+
+
+def open_session(endpoints: Endpoints, lease_ms: int = 2000, credentials=None) -> zenoh.Session:
+    """A session with explicit endpoints and multicast scouting off.
+
+    Plain mode (no `credentials`): a peer, listening on loopback only (a match reachable from
+    other machines must run in secure mode). Secure mode (`credentials`, a
+    `spl.security.Credentials`): a client of the match's router, authenticated by its user and
+    password, listening nowhere.
+    """
+    conf = zenoh.Config()
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("transport/shared_memory/enabled", "false")
+    conf.insert_json5("transport/link/tx/lease", str(lease_ms))
+    if credentials is not None:
+        if endpoints.listen:
+            raise BusError("a process in secure mode listens nowhere: it connects to the match's router (drop --listen)")
+        if not endpoints.connect:
+            raise BusError("secure mode needs the router's endpoint (--connect)")
+        conf.insert_json5("mode", '"client"')
+        conf.insert_json5("connect/endpoints", json.dumps(endpoints.connect))
+        conf.insert_json5("transport/auth/usrpwd", json.dumps({"user": credentials.user, "password": credentials.password}))
+    else:
+        outside = [e for e in endpoints.listen if not is_loopback(e)]
+        if outside:
+            raise BusError(f"listening on {outside[0]}, beyond loopback, needs secure mode (a router and --credentials, see ARCHITECTURE.md)")
+        conf.insert_json5("mode", '"peer"')
+        conf.insert_json5("listen/endpoints", json.dumps(endpoints.listen or ["tcp/127.0.0.1:0"]))
+        if endpoints.connect:
+            conf.insert_json5("connect/endpoints", json.dumps(endpoints.connect))
+        _check_listen(endpoints.listen)
     try:
         return zenoh.open(conf)
     except Exception as exc:  # zenoh raises a generic error type
-        raise BusError(f"cannot open the Zenoh session ({exc})") from None
+        why = "wrong or missing credentials, or nothing listening there" if credentials is not None else str(exc)
+        raise BusError(f"cannot open the Zenoh session ({why})") from None
+
+
+def open_router(listen: list[str], users_file: str, acl: dict, router_password: str, lease_ms: int = 2000,
+                tls: dict | None = None) -> zenoh.Session:
+    """The match's router: listens on `listen`, accepts only the users of `users_file` (one
+    `user:password` a line) and applies the access-control list `acl` (`spl.security`). Its own
+    session is the launcher's. `tls`: Zenoh `transport/link/tls` settings for `tls/` endpoints."""
+    _check_listen(listen)
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"router"')
+    conf.insert_json5("listen/endpoints", json.dumps(listen))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("scouting/gossip/enabled", "false")
+    conf.insert_json5("transport/shared_memory/enabled", "false")
+    conf.insert_json5("transport/link/tx/lease", str(lease_ms))
+    conf.insert_json5("transport/auth/usrpwd", json.dumps({"user": "router", "password": router_password, "dictionary_file": users_file}))
+    conf.insert_json5("access_control", json.dumps(acl))
+    conf.insert_json5("adminspace/enabled", "false")
+    if tls:
+        conf.insert_json5("transport/link/tls", json.dumps(tls))
+    try:
+        return zenoh.open(conf)
+    except Exception as exc:  # zenoh raises a generic error type
+        raise BusError(f"cannot start the match's router ({exc})") from None
 
 
 class Waker:

@@ -30,9 +30,11 @@ import time
 
 from spl.messages import GameState
 from logs.recorder import Shutdown, install_shutdown
-from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, Endpoints, Keys, agent_role, check_match_id, free_port, open_session, port_in_use
+from spl.bus import (FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, Endpoints, Keys, agent_role, check_match_id, free_port, open_router,
+                     open_session, port_in_use)
 from spl.cliutil import ArgumentParser, check_writable_dir, fail, non_negative_float, non_negative_int, positive_float, run_folder
 from spl.intake import Rejections
+from spl.security import ROUTER_USER, SECURE_DIR, USERS_FILE, Credentials, access_control, write_credentials
 from spl.plausibility import check_frame_time, check_game_state
 from spl.protocol import MatchStatus
 from spl.records import RecordError, unpack
@@ -103,6 +105,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=0, help="loopback port of the field server (default: a free one)")
     p.add_argument("--start-timeout", type=positive_float, default=90.0, help="s to wait for every process before kick-off")
     p.add_argument("--json", action="store_true", help="print only one JSON summary object on stdout")
+    p.add_argument("--secure", action="store_true",
+                   help="secure mode: the launcher runs the match's router; every process authenticates with its own "
+                        "generated password and may only use its own keys (access control, deny by default)")
     p.add_argument("--restart-crashed", action="store_true",
                    help="restart an agent whose process dies during the match; it re-enters from the sideline")
     p.add_argument("--crash-agent", action="append", default=[], metavar="NAME@TICK",
@@ -118,6 +123,8 @@ class Launcher:
         self.match_id = args.match_id or f"m{args.seed}-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid() % 10000}"
         self.run_dir = run_folder(args.out, self.match_id)
         self._lock_fd: int | None = None
+        self.session = None
+        """The launcher's Zenoh session (in secure mode: the match's router)."""
         self.procs: dict[str, subprocess.Popen] = {}
         self.exit_reported: set[str] = set()
         self.alive: set[str] = set()
@@ -161,6 +168,12 @@ class Launcher:
         self._lock_fd = fd
 
     def release(self) -> None:
+        if self.session is not None:
+            try:
+                self.session.close()
+            except Exception:  # noqa: BLE001 - closing at exit
+                pass
+            self.session = None
         if self._lock_fd is not None:
             os.close(self._lock_fd)
             self._lock_fd = None
@@ -245,28 +258,43 @@ class Launcher:
         fault = lambda name: ["--raise-at-tick", raises[name]] if name in raises else []  # noqa: E731
         # without restarts a team that lost every robot has lost them for good
         team_lost = "10" if a.restart_crashed else "0"
-        self._spawn("field-server", ["field-server", *common, "--seed", str(a.seed), "--mode", a.mode, "--listen", endpoint,
-                                     "--agents", ",".join(self.agents), "--start-timeout", str(a.start_timeout),
-                                     "--team-lost-timeout", team_lost, *fault("field-server")])
-        deadline = time.monotonic() + 30.0
-        while True:
-            code = self.procs["field-server"].poll()
-            if code is not None:
-                raise RuntimeError(f"field-server exited before kick-off (code {code}): {self._tail('field-server')}")
-            try:
-                with socket.create_connection(("127.0.0.1", port), timeout=0.2):
-                    break
-            except OSError:
-                if time.monotonic() > deadline:
-                    raise RuntimeError("field-server did not start listening within 30 s") from None
-                time.sleep(0.1)
-        session = open_session(Endpoints(connect=[endpoint]))
         keys = Keys(self.match_id)
+        creds: dict[str, list[str]] = {}
+        if a.secure:
+            # the launcher's session is the match's router: every process is its authenticated client
+            paths = write_credentials(self.run_dir, ["field-server", "gamecontroller", *self.agents])
+            creds = {name: ["--credentials", path] for name, path in paths.items()}
+            router_password = Credentials.load(paths[ROUTER_USER]).password
+            session = open_router([endpoint], os.path.join(self.run_dir, SECURE_DIR, USERS_FILE), access_control(keys, self.agents),
+                                  router_password)
+            self.session = session
+            where = ["--connect", endpoint]
+        else:
+            where = ["--listen", endpoint]
+        self._spawn("field-server", ["field-server", *common, "--seed", str(a.seed), "--mode", a.mode, *where,
+                                     "--agents", ",".join(self.agents), "--start-timeout", str(a.start_timeout),
+                                     "--team-lost-timeout", team_lost, *fault("field-server"), *creds.get("field-server", [])])
+        if not a.secure:
+            deadline = time.monotonic() + 30.0
+            while True:
+                code = self.procs["field-server"].poll()
+                if code is not None:
+                    raise RuntimeError(f"field-server exited before kick-off (code {code}): {self._tail('field-server')}")
+                try:
+                    with socket.create_connection(("127.0.0.1", port), timeout=0.2):
+                        break
+                except OSError:
+                    if time.monotonic() > deadline:
+                        raise RuntimeError("field-server did not start listening within 30 s") from None
+                    time.sleep(0.1)
+            session = open_session(Endpoints(connect=[endpoint]))
+            self.session = session
         subs = [session.liveliness().declare_subscriber(keys.alive_all, self._on_alive, history=True),
                 session.declare_subscriber(keys.status, self._on_status),
                 session.declare_subscriber(keys.game_state, self._on_game_state)]
         self._spawn("gamecontroller", ["gamecontroller", *common, "--connect", endpoint, "--half-seconds", str(a.half_seconds),
-                                       "--halves", str(a.halves), "--ready-seconds", str(a.ready_seconds), *fault("gamecontroller")])
+                                       "--halves", str(a.halves), "--ready-seconds", str(a.ready_seconds), *fault("gamecontroller"),
+                                       *creds.get("gamecontroller", [])])
         crash = {}
         for spec in a.crash_agent:
             name, _, tick = spec.partition("@")
@@ -280,7 +308,7 @@ class Launcher:
                     "--teammates", mates, "--team-policy", a.team_policy, "--log-images", str(a.log_images), *radio]
             if name in crash:
                 argv += ["--crash-at-tick", crash[name]]
-            argv += fault(name)
+            argv += fault(name) + creds.get(name, [])
             for spec in a.agent_param:
                 robot, _, item = spec.partition(":")
                 if robot == name:
@@ -315,10 +343,9 @@ class Launcher:
                 self._progress()
             time.sleep(0.05)
         wall = time.monotonic() - wall0
+        self._finish_children()  # (in secure mode the router must outlive them)
         for s in subs:
             s.undeclare()
-        session.close()
-        self._finish_children()
         return self._summary(wall)
 
     def _progress(self) -> None:
@@ -450,7 +477,7 @@ class Launcher:
             "goals": field.get("goals", []), "sim_seconds": sim, "wall_seconds": round(wall, 3),
             "real_time_factor": round(sim / wall, 3) if wall > 0 else 0.0, "logs": logs,
             "ball_trajectory_sha256": field.get("ball_trajectory_sha256", ""), "agents": agents,
-            "game_over": game_over, "reason": reason, "failures": failures,
+            "game_over": game_over, "reason": reason, "failures": failures, "secure": bool(self.args.secure),
             "rejected": {"field-server": int((field.get("rejected") or {}).get("total", 0)),
                          "gamecontroller": int((gc.get("rejected") or {}).get("total", 0)),
                          "agents": sum(a["rejected"] for a in agents.values()),
