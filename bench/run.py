@@ -16,6 +16,7 @@ BENCHMARKS = {
     "vision": "bench.vision",
     "localization": "bench.localization",
     "teamcomm": "bench.teamcomm",
+    "secure": "bench.secure",
 }
 
 

@@ -175,6 +175,8 @@ def open_session(endpoints: Endpoints, lease_ms: int = 2000, credentials=None) -
         conf.insert_json5("mode", '"client"')
         conf.insert_json5("connect/endpoints", json.dumps(endpoints.connect))
         conf.insert_json5("transport/auth/usrpwd", json.dumps({"user": credentials.user, "password": credentials.password}))
+        if credentials.root_ca:
+            conf.insert_json5("transport/link/tls", json.dumps({"root_ca_certificate": credentials.root_ca}))
     else:
         outside = [e for e in endpoints.listen if not is_loopback(e)]
         if outside:

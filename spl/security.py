@@ -47,24 +47,28 @@ class CredentialsError(ValueError):
 
 @dataclass(frozen=True)
 class Credentials:
-    """One process's Zenoh user and password."""
+    """One process's Zenoh user and password, and the certificate of the authority that signed the
+    router's TLS certificate (for a `tls/` router; empty on loopback TCP)."""
 
     user: str
     password: str
+    root_ca: str = ""
 
     @classmethod
     def load(cls, path: str) -> "Credentials":
         try:
             with open(path) as fh:
                 d = json.load(fh)
-            user, password = d["user"], d["password"]
+            user, password, root_ca = d["user"], d["password"], d.get("root_ca", "")
         except OSError as exc:
             raise CredentialsError(f"cannot read the credentials file {path}: {exc.strerror}") from None
         except (ValueError, KeyError, TypeError):
             raise CredentialsError(f"{path} is not a credentials file (JSON with user and password)") from None
-        if not (isinstance(user, str) and isinstance(password, str) and user and password):
+        if not (isinstance(user, str) and isinstance(password, str) and isinstance(root_ca, str) and user and password):
             raise CredentialsError(f"{path} is not a credentials file (JSON with user and password)")
-        return cls(user, password)
+        if root_ca and not os.path.isfile(root_ca):
+            raise CredentialsError(f"{path} names the certificate {root_ca}, which is not there")
+        return cls(user, password, root_ca)
 
 
 def user_of(process: str) -> str:
@@ -81,10 +85,11 @@ def _write_private(path: str, text: str) -> None:
         fh.write(text)
 
 
-def write_credentials(run_dir: str, processes: list[str]) -> dict[str, str]:
+def write_credentials(run_dir: str, processes: list[str], root_ca: str = "") -> dict[str, str]:
     """Generate a password per process (and for the router) into `run_dir/secure/`; the path of
     each process's credentials file, by process name (`field-server`, `gamecontroller`, `blue-2`).
-    The router's user table is `run_dir/secure/users.txt`."""
+    The router's user table is `run_dir/secure/users.txt`. `root_ca`: the certificate clients
+    check the router's TLS certificate against (written into every credentials file)."""
     folder = os.path.join(run_dir, SECURE_DIR)
     os.makedirs(folder, mode=0o700, exist_ok=True)
     table = []
@@ -94,7 +99,7 @@ def write_credentials(run_dir: str, processes: list[str]) -> dict[str, str]:
         password = secrets.token_urlsafe(24)
         table.append(f"{user}:{password}")
         path = os.path.join(folder, f"{name}.json")
-        _write_private(path, json.dumps({"user": user, "password": password}))
+        _write_private(path, json.dumps({"user": user, "password": password, **({"root_ca": root_ca} if root_ca else {})}))
         paths[name] = path
     _write_private(os.path.join(folder, USERS_FILE), "\n".join(table) + "\n")
     return paths

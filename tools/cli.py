@@ -16,6 +16,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "gamecontroller": ("gamecontroller.process", "Run the game controller on its own"),
     "agent": ("agent.process", "Run one robot's agent process"),
     "replay": ("agent.interfaces.replay", "Run a recorded agent log back through the agent's logic"),
+    "router": ("tools.router", "Run the router of one secure match (processes on several machines)"),
     "log-info": ("logs.info", "Summarize an MCAP log: channels, counts, time range"),
     "accuracy": ("tools.accuracy", "Agents' pose and ball errors against the truth in a match folder"),
     "bench": ("bench.run", "Benchmarks printing JSON figures (match, vision, teamcomm, ...)"),
