@@ -17,6 +17,7 @@ BENCHMARKS = {
     "localization": "bench.localization",
     "teamcomm": "bench.teamcomm",
     "secure": "bench.secure",
+    "soak": "bench.soak",
 }
 
 
