@@ -8,6 +8,7 @@ import json
 import os
 import sys
 import time
+import traceback
 
 import numpy as np
 
@@ -24,7 +25,9 @@ from logs.live import LiveTap, live_topics
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, Keys, check_endpoint, check_match_id, open_session
-from spl.cliutil import ArgumentParser, fail, non_negative_int
+from spl.cliutil import ArgumentParser, InjectedFault, fail, non_negative_int, positive_float, prepare_out_dir
+from spl.intake import Rejections
+from spl.security import Credentials
 from teamcomm.budget import make_policy
 from teamcomm.channel import TeamChannel
 from teamcomm.netem import add_radio_arguments, radio_config_from_args
@@ -51,7 +54,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to (repeatable)")
     p.add_argument("--listen", action="append", default=[], help="Zenoh endpoint to listen on (repeatable)")
     p.add_argument("--crash-at-tick", default="", help="fault injection: exit abruptly at this tick (or 'start': before joining)")
-    p.add_argument("--frame-timeout", type=float, default=60.0, help="s to wait for a frame before giving up")
+    p.add_argument("--raise-at-tick", type=int, default=-1, help="fault injection: die of an exception at this tick")
+    p.add_argument("--credentials", default="", metavar="FILE",
+                   help="secure mode: this process's user and password (JSON) for the match's router (--connect)")
+    p.add_argument("--frame-timeout", type=positive_float, default=60.0, help="s to wait for a frame before giving up")
     p.add_argument("--teammates", default="1,2,3,4", help="players of this team taking part (team messages)")
     p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",
                    help="team messages: fixed 5 Hz rate, the SPL message budget, or no team communication")
@@ -150,6 +156,7 @@ def command(argv: list[str]) -> int:
         check_port(args.udp_return_port, "--udp-return-port")
         if not 0 <= args.team_number <= 255:
             raise ValueError(f"--team-number must be 1..255, got {args.team_number}")
+        credentials = Credentials.load(args.credentials) if args.credentials else None
     except ValueError as exc:
         return fail("spl agent", str(exc))
     name = f"{args.team}-{args.player}"
@@ -158,8 +165,10 @@ def command(argv: list[str]) -> int:
     if args.crash_at_tick and not args.crash_at_tick.isdigit():
         return fail(f"spl agent {name}", f"--crash-at-tick must be a tick number or 'start', got {args.crash_at_tick!r}")
     crash_tick = int(args.crash_at_tick) if args.crash_at_tick else -1
-    out_dir = os.path.join(args.out, args.match_id) if not os.path.basename(os.path.normpath(args.out)) == args.match_id else args.out
-    os.makedirs(out_dir, exist_ok=True)
+    try:
+        out_dir = prepare_out_dir(args.out, args.match_id)
+    except ValueError as exc:
+        return fail(f"spl agent {name}", str(exc))
     identity = RobotIdentity(team=args.team, player=args.player, team_number=args.team_number or (1 if args.team == "blue" else 2))
     try:
         param_modules = sorted({parse_param_spec(spec)[0] for spec in args.param})
@@ -193,6 +202,8 @@ def command(argv: list[str]) -> int:
     team = None
     team_summary = None
     status_udp = None
+    rejections = None
+    error = ""
     try:
         log_name = args.log_name or name
         recorder = Recorder(os.path.join(out_dir, f"{log_name}.mcap"), prefix=f"/{args.team}/{args.player}", metadata={
@@ -223,7 +234,9 @@ def command(argv: list[str]) -> int:
         for record_name, data in runtime.parameter_metadata().items():
             recorder.add_metadata(record_name, data)
         attach_configuration(recorder, args, runtime, policy)
-        session = open_session(Endpoints(listen=args.listen, connect=args.connect))
+        rejections = Rejections(f"spl agent {name}", sink=recorder,
+                                clock=lambda: interface.last_frame.sim_time if interface is not None and interface.last_frame else 0.0)
+        session = open_session(Endpoints(listen=args.listen, connect=args.connect), credentials=credentials)
         if args.live:
             if args.live_camera:
                 policy.live_camera_every = LIVE_CAMERA_EVERY
@@ -231,8 +244,9 @@ def command(argv: list[str]) -> int:
         team = None
         if args.team_policy != "off":
             team = TeamChannel(session, args.match_id, args.team, args.player, radio=radio, policy=make_policy(args.team_policy),
-                               teammates=teammates)
-        link = SimulatorLink(session, Keys(args.match_id), identity, runtime.needs_truth or camera is not None, args.frame_timeout)
+                               teammates=teammates, rejections=rejections)
+        link = SimulatorLink(session, Keys(args.match_id), identity, runtime.needs_truth or camera is not None, args.frame_timeout,
+                             rejections=rejections)
         if args.udp:
             try:
                 status_udp = StatusSender(args.udp_port, args.udp_return_port)
@@ -241,6 +255,8 @@ def command(argv: list[str]) -> int:
         interface = SimulatorInterface(runtime, link, args.mode, args.frame_timeout, camera=camera, team=team, recorder=agent_log,
                                        status_udp=status_udp)
         while interface.run_tick():
+            if interface.last_tick == args.raise_at_tick:
+                raise InjectedFault(f"fault injection at tick {interface.last_tick}")
             if crash_tick >= 0 and interface.last_tick >= crash_tick:
                 agent_log.close()  # the log so far stays readable; the process then dies abruptly
                 os._exit(3)
@@ -251,6 +267,13 @@ def command(argv: list[str]) -> int:
         status = "timeout" if isinstance(exc, TimeoutError) else "server_left"
     except BusError as exc:
         return fail(f"spl agent {name}", str(exc))
+    except OSError as exc:
+        status, error = "error", f"{exc.filename or ''}: {exc.strerror or exc}"
+        print(f"spl agent {name}: error: {error}", file=sys.stderr)
+    except Exception as exc:  # noqa: BLE001 - a crash is reported as one, with its traceback in the log
+        status, error = "crashed", f"{type(exc).__name__}: {exc}"
+        traceback.print_exc()
+        print(f"spl agent {name}: error: crashed: {error}", file=sys.stderr)
     finally:
         if agent_log is not None:
             agent_log.close()
@@ -269,11 +292,15 @@ def command(argv: list[str]) -> int:
             except Exception:
                 pass
         if runtime is not None:
-            summary = {"agent": name, "frames": runtime.frames, "status": status,
+            summary = {"agent": name, "frames": runtime.frames, "status": status, "error": error,
                        "skipped_frames": interface.skipped_frames if interface else 0, "time": time.time(),
                        "teamcomm": team_summary, "status_packets": interface.status_sent if interface else 0,
                        "status_packets_udp": status_udp.sent if status_udp else 0,
-                       "game_state_packets": link.packets.summary() if link else None}
-            with open(os.path.join(out_dir, f"{args.log_name or name}.summary.json"), "w") as fh:
-                json.dump(summary, fh)
+                       "game_state_packets": link.packets.summary() if link else None,
+                       "rejected": rejections.summary() if rejections else {"total": 0, "by_key": {}}}
+            try:
+                with open(os.path.join(out_dir, f"{args.log_name or name}.summary.json"), "w") as fh:
+                    json.dump(summary, fh)
+            except OSError as exc:
+                print(f"spl agent {name}: error: cannot write its summary: {exc.strerror}", file=sys.stderr)
     return 0 if status in ("finished", "interrupted") else 1

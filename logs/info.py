@@ -66,6 +66,10 @@ def command(argv: list[str]) -> int:
             print(f"{PROG}: error: {exc}", file=sys.stderr)
             bad_files += 1
             continue
+        except Exception as exc:  # noqa: BLE001 - a damaged file gets one line, never a traceback
+            print(f"{PROG}: error: {f}: not a readable MCAP file ({type(exc).__name__}: {exc})", file=sys.stderr)
+            bad_files += 1
+            continue
         if args.validate:
             s["decode_errors"] = decode_errors(f)
             problems = [d["text"] for d in s["damage"]] + s["decode_errors"]
