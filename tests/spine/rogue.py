@@ -22,6 +22,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from spl.bus import BusError, Endpoints, Keys, open_session  # noqa: E402
+from spl import gc_packet  # noqa: E402
 from spl.messages import GameState, MotionCommand, TeamInfo, TeamMessageOut  # noqa: E402
 from spl.nao import WALK_MAX_OMEGA  # noqa: E402
 from spl.protocol import CommandFrame, SensorFrame  # noqa: E402
@@ -73,8 +74,8 @@ def main() -> int:
 
     def on_state(sample):
         try:
-            seq = unpack(GameState, sample.payload.to_bytes()).sequence
-        except RecordError:
+            seq = gc_packet.decode_game_state(sample.payload.to_bytes()).sequence
+        except gc_packet.PacketError:
             return
         with lock:
             heard["game_state"] += 1
@@ -85,16 +86,16 @@ def main() -> int:
             session.declare_subscriber(keys.sensors("red", 1), on_sensors),
             session.declare_subscriber(keys.game_state, on_state)]
     forged = GameState(state="finished", first_half=True, kicking_team="red",
-                       teams=[TeamInfo(team="blue", score=9, goal_colour="blue", penalties=[0] * 4, secs_till_unpenalised=[0] * 4),
-                              TeamInfo(team="red", score=0, goal_colour="yellow", penalties=[0] * 4, secs_till_unpenalised=[0] * 4)])
+                       teams=[TeamInfo(team="blue", team_number=1, score=9, goal_colour="blue", penalties=[0] * 4, secs_till_unpenalised=[0] * 4),
+                              TeamInfo(team="red", team_number=2, score=0, goal_colour="yellow", penalties=[0] * 4, secs_till_unpenalised=[0] * 4)])
     sent = 0
     start = time.monotonic()
     while time.monotonic() - start < args.seconds:
         with lock:
             tick, seq = last["tick"], last["gc_sequence"]
         guess = tick if tick >= 0 else int((time.monotonic() - start) * 100)
-        forged.sequence = seq + 1
-        session.put(keys.game_state, pack(forged))
+        # the official packet under the next 8-bit packet number
+        session.put(keys.game_state, gc_packet.encode_game_state(forged, (seq + 1) & 0xFF))
         session.put(keys.team_message("blue", 4), encode(TeamMessageOut(x=0.0, y=0.0), "blue", 4, 2**32 - 1, guess, guess / 100))
         session.put(keys.command("red", 1), pack(CommandFrame(tick=guess, command=MotionCommand(tick=guess, walk_omega=WALK_MAX_OMEGA))))
         session.put(keys.command("red", 1), pack(CommandFrame(tick=guess, command=MotionCommand(tick=guess, walk_vx=math.nan))))

@@ -38,7 +38,7 @@ def test_a_core_process_that_dies_of_an_exception_fails_the_match(tmp_path, proc
     assert s["sim_seconds"] < 5.0  # it stopped there
     # the field server's log holds the match up to the fault, finished
     info = summarize(s["logs"]["field"])
-    assert info["finished"] and info["channels"]["/truth"]["last"] >= 3.9
+    assert info["finished"] and info["channels"]["/field/truth"]["last"] >= 3.9
 
 
 def test_an_agent_that_dies_of_an_exception_fails_a_match_that_goes_on(tmp_path):
@@ -110,5 +110,5 @@ def test_a_game_controller_killed_outright_leaves_a_readable_log_and_a_named_fai
     assert p.wait(timeout=120) == 1
     stderr = (tmp_path / "gckill.stderr").read_text()
     assert "spl match: error: gamecontroller killed by SIGKILL" in stderr
-    states = read_records(str(tmp_path / "gckill" / "gamecontroller.mcap"), "/game_state")
+    states = read_records(str(tmp_path / "gckill" / "gamecontroller.mcap"), "/gc/game_state")
     assert len(states) >= 3 and states[0][1].state == "initial"

@@ -83,7 +83,7 @@ def test_rogues_are_refused_by_a_secure_match(tmp_path):
     # the game controller's credentials do publish game states (the router cannot tell): the
     # agents' plausibility refused every forged "finished, blue 9:0", and that is all they refused
     assert all(set(keys) == {"spl/sec/gc/state"} for keys in refused.values()), refused
-    states = [gs for _, gs in read_records(s["logs"]["red-1"], "/GameState")]
+    states = [gs for _, gs in read_records(s["logs"]["red-1"], "GameState")]
     assert all(gs.team_info("blue").score < 9 for gs in states) and states[-1].state == "finished"
     # and those credentials do not open the truth
     assert reports["controller"]["joined"] and reports["controller"]["heard"]["truth"] == 0
@@ -105,7 +105,7 @@ def test_without_secure_mode_rogues_join_and_only_plausibility_stands_in_their_w
     assert agent["blue-2"]["spl/plain/team/blue/4"]["sequence_jump"] >= 1
     field = json.loads((run / "field.summary.json").read_text())["rejected"]["by_key"]
     assert field["spl/plain/sim/red/1/command"]["non_finite"] >= 1
-    states = [gs for _, gs in read_records(s["logs"]["red-1"], "/GameState")]
+    states = [gs for _, gs in read_records(s["logs"]["red-1"], "GameState")]
     assert all(gs.team_info("blue").score < 9 for gs in states)
     # but control/stop ends the match: reported as not finished, with the reason
     assert code == 1 and not s["game_over"]
