@@ -40,6 +40,10 @@ CLOCK_TOLERANCE = 1.0
 """s: how much a game state's clock may run ahead of the time that passed (publication delay)."""
 FIELD_BOUND_MM = 6000.0
 """mm from the centre spot within which every position in a message must lie (the carpet ends at 3.7 m)."""
+GC_SEQUENCE_SLACK = 16
+"""Game-state packets a sensor frame's sequence may run ahead of one per exchange (10 ticks): the
+game controller publishes once as it starts, and an external GameController on the wall clock
+publishes at its own pace (changes and 2 Hz of wall time)."""
 TEAM_MESSAGE_FUTURE_TICKS = 50
 """Ticks a team message's send tick may lie ahead of the receiver's (realtime agents drift)."""
 
@@ -124,8 +128,9 @@ def check_sensor_readings(s: SensorReadings) -> None:
 def check_frame_sequences(gc_sequence: int, team_sequences: list[int], tick: int,
                           last_gc: int, last_team: list[int] | None, last_tick: int) -> None:
     """The game state and teammates' sequence numbers a sensor frame names: the game state one
-    goes forward by at most one per game-controller exchange (10 ticks), a teammate's by at most
-    one message per tick (it may fall back to 0: a restarted teammate)."""
+    goes forward by at most one per game-controller exchange (10 ticks) plus `GC_SEQUENCE_SLACK`
+    (an external GameController on the wall clock publishes at its own pace), a teammate's by at
+    most one message per tick (it may fall back to 0: a restarted teammate)."""
     if len(team_sequences) > MAX_PLAYERS:
         raise _fail("out_of_range", f"{len(team_sequences)} team sequences")
     if gc_sequence < 0 or any(s < 0 for s in team_sequences):
@@ -134,9 +139,9 @@ def check_frame_sequences(gc_sequence: int, team_sequences: list[int], tick: int
     if last_gc >= 0:
         if gc_sequence < last_gc:
             raise _fail("out_of_order", f"game state sequence {gc_sequence} after {last_gc}")
-        if gc_sequence - last_gc > 1 + elapsed // 10:
+        if gc_sequence - last_gc > GC_SEQUENCE_SLACK + elapsed // 10:
             raise _fail("jump", f"game state sequence {gc_sequence} after {last_gc} within {elapsed} tick(s)")
-    elif gc_sequence > 2 + elapsed // 10:
+    elif gc_sequence > GC_SEQUENCE_SLACK + elapsed // 10:
         # the game controller publishes once as it starts, then at most once per exchange
         raise _fail("jump", f"game state sequence {gc_sequence} at tick {tick}")
     for i, s in enumerate(team_sequences):
