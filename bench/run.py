@@ -17,6 +17,8 @@ BENCHMARKS = {
     "localization": "bench.localization",
     "teamcomm": "bench.teamcomm",
     "sim": "bench.sim",
+    "secure": "bench.secure",
+    "soak": "bench.soak",
 }
 
 

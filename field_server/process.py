@@ -5,21 +5,22 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import traceback
 
 import dataclasses
 import json
 
 from field_server.log_view import FieldLog
 from field_server.referee import RefereeParams
-from field_server.server import FieldServer, ParticipantMissing, ServerConfig
 from logs.live import LiveTap, live_topics
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, check_endpoint, check_match_id, open_session
-from spl.cliutil import ArgumentParser, fail, write_json_atomic
+from spl.cliutil import ArgumentParser, fail, non_negative_float, positive_float, prepare_out_dir, write_json_atomic
 from spl.field import SPL_2011
 from spl.gc_packet import GAMECONTROLLER_DATA_PORT, parse_team_numbers
 from spl.penalties import DEFAULT_REFEREE_CONFIG, load_referee_config
+from spl.security import Credentials
 from spl.udp import check_port
 
 ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
@@ -34,9 +35,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs")
     p.add_argument("--connect", action="append", default=[])
     p.add_argument("--listen", action="append", default=[])
-    p.add_argument("--start-timeout", type=float, default=60.0)
-    p.add_argument("--command-timeout", type=float, default=30.0)
-    p.add_argument("--resend-seconds", type=float, default=2.0,
+    p.add_argument("--start-timeout", type=positive_float, default=60.0)
+    p.add_argument("--command-timeout", type=positive_float, default=30.0)
+    p.add_argument("--team-lost-timeout", type=non_negative_float, default=10.0,
+                   help="wall s a team may have no robot left (a restart may bring one back) before the match ends")
+    p.add_argument("--raise-at-tick", type=int, default=-1, help="fault injection: die of an exception at this tick")
+    p.add_argument("--credentials", default="", metavar="FILE",
+                   help="secure mode: this process's user and password (JSON) for the match's router (--connect)")
+    p.add_argument("--resend-seconds", type=positive_float, default=2.0,
                    help="lockstep: s without an agent's answer before its tick's frames are sent again")
     p.add_argument("--referee-config", default=DEFAULT_REFEREE_CONFIG, help="the penalty rules' thresholds (default config/referee.toml)")
     p.add_argument("--external-gc", action="store_true", help="follow a GameController broadcasting on UDP instead of ours")
@@ -60,16 +66,26 @@ def command(argv: list[str]) -> int:
         referee = RefereeParams.from_config(load_referee_config(args.referee_config))
         check_port(args.udp_port, "--udp-port")
         team_numbers = parse_team_numbers(args.team_numbers)
+        credentials = Credentials.load(args.credentials) if args.credentials else None
     except ValueError as exc:
         return fail("spl field-server", str(exc))
-    out_dir = os.path.join(args.out, args.match_id) if os.path.basename(os.path.normpath(args.out)) != args.match_id else args.out
-    os.makedirs(out_dir, exist_ok=True)
+    try:
+        out_dir = prepare_out_dir(args.out, args.match_id)
+    except ValueError as exc:
+        return fail("spl field-server", str(exc))
+    # the physics (and its banner on stderr) only once the options are known to be good
+    from field_server.server import FieldServer, MatchStopped, ParticipantMissing, ServerConfig, TeamLost
+
     install_shutdown()
     config = ServerConfig(match_id=args.match_id, seed=args.seed, mode=args.mode, agents=agents,
                           start_timeout=args.start_timeout, command_timeout=args.command_timeout, resend_seconds=args.resend_seconds, out_dir=out_dir,
+                          team_lost_timeout=args.team_lost_timeout, raise_at_tick=args.raise_at_tick,
                           referee=referee, external_gc=args.external_gc, udp_port=args.udp_port, team_numbers=team_numbers, halves=args.halves)
-    recorder = Recorder(os.path.join(out_dir, "field.mcap"), prefix="/field", metadata={
-        "match_id": args.match_id, "seed": args.seed, "mode": args.mode, "agents": ",".join(agents), "software_version": __version__})
+    try:
+        recorder = Recorder(os.path.join(out_dir, "field.mcap"), prefix="/field", metadata={
+            "match_id": args.match_id, "seed": args.seed, "mode": args.mode, "agents": ",".join(agents), "software_version": __version__})
+    except OSError as exc:
+        return fail("spl field-server", f"cannot write {os.path.join(out_dir, 'field.mcap')}: {exc.strerror}")
     recorder.attach("configuration.json", "application/json", json.dumps(dataclasses.asdict(config), indent=1).encode())
     recorder.attach("field.json", "application/json", json.dumps(dataclasses.asdict(SPL_2011), indent=1).encode())
     field_log = FieldLog(recorder, SPL_2011)
@@ -78,7 +94,7 @@ def command(argv: list[str]) -> int:
     status = "finished"
     error = ""
     try:
-        session = open_session(Endpoints(listen=args.listen, connect=args.connect))
+        session = open_session(Endpoints(listen=args.listen, connect=args.connect), credentials=credentials)
         if args.live:
             recorder.set_tap(LiveTap(session, args.match_id), live_topics("/field", camera=False))
         server = FieldServer(session, config, field_log)
@@ -88,9 +104,19 @@ def command(argv: list[str]) -> int:
     except ParticipantMissing as exc:
         status, error = "participant_missing", str(exc)
         print(f"spl field-server: error: {exc}", file=sys.stderr)
+    except TeamLost as exc:
+        status, error = "team_lost", str(exc)
+        print(f"spl field-server: error: {exc}", file=sys.stderr)
+    except MatchStopped as exc:
+        status, error = "stopped", str(exc)
+        print(f"spl field-server: error: {exc}", file=sys.stderr)
     except (BusError, OSError) as exc:
         status, error = "bus_error", str(exc)
         print(f"spl field-server: error: {exc}", file=sys.stderr)
+    except Exception as exc:  # noqa: BLE001 - a crash is reported as one, with its traceback in the log
+        status, error = "crashed", f"{type(exc).__name__}: {exc}"
+        traceback.print_exc()
+        print(f"spl field-server: error: crashed: {error}", file=sys.stderr)
     finally:
         summary = server.summary() if server is not None else {}
         if server is not None:

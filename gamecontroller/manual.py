@@ -23,6 +23,7 @@ from spl.cliutil import ArgumentParser, fail
 from spl.penalties import penalty_code
 from spl.protocol import RefereeCommand
 from spl.records import pack
+from spl.security import REFEREE_USER, SECURE_DIR, Credentials
 
 PROG = "spl gc"
 
@@ -33,6 +34,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs", help="folder of the match's recordings (where bus.json is)")
     p.add_argument("--connect", default=None, help="Zenoh endpoint of the match (default: from <out>/<match-id>/bus.json)")
     p.add_argument("--timeout", type=float, default=10.0, help="s to wait for the answer")
+    p.add_argument("--credentials", default=None, metavar="FILE",
+                   help="a secure match's referee credentials (default: <out>/<match-id>/secure/referee.json when there)")
     p.add_argument("words", nargs="+", help="penalize TEAM PLAYER PENALTY | unpenalize TEAM PLAYER | goal TEAM | state STATE | kickoff TEAM")
     return p
 
@@ -73,9 +76,17 @@ def endpoint_of(args: argparse.Namespace) -> str:
         raise ValueError(f"no running match {args.match_id!r} found ({path} is missing; pass --connect ENDPOINT)") from None
 
 
-def send(endpoint: str, match_id: str, cmd: RefereeCommand, timeout: float) -> str:
+def credentials_of(args: argparse.Namespace) -> Credentials | None:
+    """The referee's credentials in a secure match (None for a plain one)."""
+    path = args.credentials or os.path.join(args.out, args.match_id, SECURE_DIR, f"{REFEREE_USER}.json")
+    if args.credentials or os.path.isfile(path):
+        return Credentials.load(path)
+    return None
+
+
+def send(endpoint: str, match_id: str, cmd: RefereeCommand, timeout: float, credentials: Credentials | None = None) -> str:
     """The game controller's one-line answer ("" when none came)."""
-    session = open_session(Endpoints(connect=[endpoint]))
+    session = open_session(Endpoints(connect=[endpoint]), credentials=credentials)
     try:
         for reply in session.get(Keys(match_id).gc_command, payload=pack(cmd), timeout=timeout):
             if reply.ok is not None:
@@ -91,10 +102,11 @@ def command(argv: list[str]) -> int:
         check_match_id(args.match_id)
         cmd = parse_command(args.words)
         endpoint = endpoint_of(args)
+        credentials = credentials_of(args)
     except ValueError as exc:
         return fail(PROG, str(exc))
     try:
-        answer = send(endpoint, args.match_id, cmd, args.timeout)
+        answer = send(endpoint, args.match_id, cmd, args.timeout, credentials)
     except BusError as exc:
         return fail(PROG, str(exc), code=1)
     if not answer:

@@ -11,6 +11,11 @@ bytes, `spl.gc_packet`); with `--udp` the same packets are broadcast on UDP (por
 (RGrt) are received on the return port as well as over Zenoh. Manual referee commands (`spl gc`)
 arrive as Zenoh queries and are answered with one line. Everything it publishes is logged to
 `gamecontroller.mcap` (topics `/gc/game_state`, `/gc/referee`, `/gc/placements`; the match rules attached).
+
+Clock frames must come one exchange period after the previous one (`GC_PERIOD_TICKS`), with the
+simulated time of their tick and plausible referee events; any other is refused and counted
+(`/gc/rejected` in the log), never answered. The controller ends when the field server leaves the
+match (its liveliness token goes); on the wall clock, when the game is over or it is stopped.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import queue
 import sys
 import time
 from collections import Counter
+import traceback
 
 import zenoh
 
@@ -30,12 +36,18 @@ from gamecontroller.state_machine import GameController, MatchRules
 from logs.recorder import Recorder, Shutdown, install_shutdown
 from spl import __version__
 from spl import gc_packet
-from spl.bus import GAMECONTROLLER_ROLE, BusError, undeclare_all, Endpoints, Keys, check_endpoint, check_match_id, open_session
-from spl.cliutil import ArgumentParser, fail, positive_float, write_json_atomic
+from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, undeclare_all, Endpoints, Keys, check_endpoint, check_match_id, open_session
+from spl.cliutil import ArgumentParser, InjectedFault, fail, non_negative_float, positive_float, prepare_out_dir, write_json_atomic
+from spl.intake import Rejections
 from spl.penalties import load_referee_config
-from spl.protocol import ClockFrame, RefereeCommand, RefereeEvent
+from spl.plausibility import check_frame_time, check_referee_event
+from spl.protocol import GC_PERIOD_TICKS, ClockFrame, RefereeCommand, RefereeEvent
+from spl.security import Credentials
 from spl.records import RecordError, pack, unpack
 from spl.udp import DEFAULT_BROADCAST, check_port, check_udp_address, drain, receiver, sender
+
+SERVER_LEFT = object()
+"""Inbox marker: the field server's liveliness token went away."""
 
 
 def parser() -> argparse.ArgumentParser:
@@ -43,13 +55,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--match-id", required=True)
     p.add_argument("--half-seconds", type=positive_float, default=120.0)
     p.add_argument("--halves", type=int, choices=(1, 2), default=2)
-    p.add_argument("--ready-seconds", type=float, default=15.0)
-    p.add_argument("--set-seconds", type=float, default=3.0)
+    p.add_argument("--ready-seconds", type=non_negative_float, default=15.0)
+    p.add_argument("--set-seconds", type=non_negative_float, default=3.0)
     p.add_argument("--first-kickoff", choices=("blue", "red"), default="blue")
     p.add_argument("--out", default="runs")
     p.add_argument("--connect", action="append", default=[])
     p.add_argument("--listen", action="append", default=[])
-    p.add_argument("--idle-timeout", type=float, default=120.0, help="s without a clock frame before giving up")
+    p.add_argument("--idle-timeout", type=positive_float, default=120.0, help="s without a clock frame before giving up")
     p.add_argument("--wall-clock", action="store_true", help="run alone on the wall clock (no field server's clock frames)")
     p.add_argument("--referee-config", default=None, help="the referee's parameter file (default config/referee.toml)")
     p.add_argument("--team-numbers", default="1,2", help="GameController team numbers of blue and red")
@@ -59,6 +71,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--udp-return-port", type=int, default=gc_packet.GAMECONTROLLER_RETURN_PORT)
     p.add_argument("--gc-version", type=int, choices=(gc_packet.VERSION, gc_packet.VERSION_2011), default=gc_packet.VERSION,
                    help="layout of the UDP packets: 18 (current) or 7 (2011)")
+    p.add_argument("--raise-at-tick", type=int, default=-1, help="fault injection: die of an exception at the clock frame of this tick")
+    p.add_argument("--credentials", default="", metavar="FILE",
+                   help="secure mode: this process's user and password (JSON) for the match's router (--connect)")
     return p
 
 
@@ -88,24 +103,44 @@ class ControllerNode:
         self.gc = gc
         self.recorder = recorder
         self.udp = udp
-        self.inbox: queue.Queue[bytes | None] = queue.Queue()
+        self.inbox: queue.Queue[bytes | object] = queue.Queue()
+        self.rejections = Rejections("spl gamecontroller", sink=recorder, clock=lambda: self.last_time)
+        self.last_tick = -1
+        self.last_time = 0.0
+        self.server_seen = False
         self.state_pub = session.declare_publisher(keys.game_state, express=True, congestion_control=zenoh.CongestionControl.BLOCK)
         self.reply_pub = session.declare_publisher(keys.gc_reply, express=True, congestion_control=zenoh.CongestionControl.BLOCK)
         self.status_sub = session.declare_subscriber(keys.gc_returns, zenoh.handlers.FifoChannel(10000))
         self.queries = session.declare_queryable(keys.gc_command, zenoh.handlers.FifoChannel(100))
         self._subs = [
             session.declare_subscriber(keys.gc_clock, lambda s: self.inbox.put(s.payload.to_bytes())),
-            session.declare_subscriber(keys.stop, lambda s: self.inbox.put(None)),
+            session.liveliness().declare_subscriber(keys.alive(FIELD_SERVER_ROLE), self._on_server, history=True),
         ]
         self.token = session.liveliness().declare_token(keys.alive(GAMECONTROLLER_ROLE))
         self.last_publish = -1e9
-        self.bad_frames = 0
         self.packets = 0
         """packets published so far (the last one's number, unwrapped)"""
         self.status_filter = gc_packet.PacketFilter(gc.team_numbers)
         self.status_seen: Counter[str] = Counter()
         self.waiting: list[tuple[zenoh.Query, RefereeCommand]] = []
         self.manual: list[dict] = []
+        self.raise_at_tick = -1
+
+    def _on_server(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            self.server_seen = True
+        elif self.server_seen:
+            self.inbox.put(SERVER_LEFT)
+
+    def check_clock(self, clock: ClockFrame) -> None:
+        """The clock frame that may follow the last accepted one (raises RecordError otherwise)."""
+        check_frame_time(clock.tick, clock.sim_time)
+        expected = self.last_tick + GC_PERIOD_TICKS if self.last_tick >= 0 else 0
+        if clock.tick != expected:
+            reason = "out_of_order" if clock.tick < expected else "jump"
+            raise RecordError(f"clock frame for tick {clock.tick} (expected {expected})", reason)
+        for ev in clock.events:
+            check_referee_event(ev, clock.sim_time, self.last_time)
 
     # ---- out ----------------------------------------------------------------------------------------
     def publish_state(self, t: float) -> None:
@@ -183,16 +218,21 @@ class ControllerNode:
             self.recorder.write("/placements", pc, t)
         return placements
 
-    def handle(self, data: bytes) -> None:
+    def handle(self, data: bytes) -> bool:
+        """Answer one clock frame; False when it was refused."""
         try:
             clock = unpack(ClockFrame, data)
+            self.check_clock(clock)
         except RecordError as exc:
-            self.bad_frames += 1
-            print(f"spl gamecontroller: ignored a malformed clock frame ({exc})", file=sys.stderr)
-            return
+            self.rejections.refuse(self.keys.gc_clock, exc, data)
+            return False
+        self.last_tick, self.last_time = clock.tick, clock.sim_time
+        if clock.tick == self.raise_at_tick:
+            raise InjectedFault(f"fault injection at tick {clock.tick}")
         counts = dict(zip(("blue", "red"), clock.team_messages)) if len(clock.team_messages) == 2 else None
         placements = self.advance(clock.sim_time, clock.events, counts)
         self.reply_pub.put(pack(self.gc.reply(clock.tick, placements)))
+        return True
 
     def run(self, idle_timeout: float) -> None:
         self.publish_state(0.0)
@@ -207,10 +247,10 @@ class ControllerNode:
                 if time.monotonic() - idle_since > idle_timeout:
                     raise TimeoutError(f"no clock frame from the field server for {idle_timeout:.0f} s") from None
                 continue
-            if item is None:
+            if item is SERVER_LEFT:
                 return
-            idle_since = time.monotonic()
-            self.handle(item)
+            if self.handle(item):
+                idle_since = time.monotonic()
 
     def run_wall_clock(self, step: float = 0.05) -> None:
         """Alone: the wall clock drives the state machine until the game is over (or a stop)."""
@@ -220,7 +260,7 @@ class ControllerNode:
             self.take_queries()
             self.take_status()
             try:
-                if self.inbox.get(timeout=step) is None:
+                if self.inbox.get(timeout=step) is SERVER_LEFT:
                     return
             except queue.Empty:
                 pass
@@ -249,25 +289,33 @@ def command(argv: list[str]) -> int:
             check_udp_address(args.udp_address)
             check_port(args.udp_port, "--udp-port")
             check_port(args.udp_return_port, "--udp-return-port")
+        credentials = Credentials.load(args.credentials) if args.credentials else None
     except ValueError as exc:
         return fail("spl gamecontroller", str(exc))
-    out_dir = os.path.join(args.out, args.match_id) if os.path.basename(os.path.normpath(args.out)) != args.match_id else args.out
-    os.makedirs(out_dir, exist_ok=True)
+    try:
+        out_dir = prepare_out_dir(args.out, args.match_id)
+    except ValueError as exc:
+        return fail("spl gamecontroller", str(exc))
     install_shutdown()
-    recorder = Recorder(os.path.join(out_dir, "gamecontroller.mcap"), prefix="/gc", metadata={
-        "match_id": args.match_id, "half_seconds": args.half_seconds, "halves": args.halves, "software_version": __version__})
+    try:
+        recorder = Recorder(os.path.join(out_dir, "gamecontroller.mcap"), prefix="/gc", metadata={
+            "match_id": args.match_id, "half_seconds": args.half_seconds, "halves": args.halves, "software_version": __version__})
+    except OSError as exc:
+        return fail("spl gamecontroller", f"cannot write {os.path.join(out_dir, 'gamecontroller.mcap')}: {exc.strerror}")
     recorder.attach("rules.json", "application/json", json.dumps(dataclasses.asdict(rules), indent=1).encode())
     node = None
     session = None
     udp = None
     status = "finished"
+    error = ""
     try:
         if args.udp:
             udp = UdpLink(args.udp_address, args.udp_port, args.udp_return_port, args.gc_version, team_numbers)
-        session = open_session(Endpoints(listen=args.listen, connect=args.connect))
+        session = open_session(Endpoints(listen=args.listen, connect=args.connect), credentials=credentials)
         if args.listen:
             write_json_atomic(os.path.join(out_dir, "bus.json"), {"endpoint": args.listen[0], "match_id": args.match_id})
         node = ControllerNode(session, Keys(args.match_id), gc, recorder, udp)
+        node.raise_at_tick = args.raise_at_tick
         if args.wall_clock:
             node.run_wall_clock()
         else:
@@ -278,8 +326,12 @@ def command(argv: list[str]) -> int:
         print(f"spl gamecontroller: {exc}", file=sys.stderr)
         status = "timeout"
     except BusError as exc:
-        status = "error"
+        status, error = "error", str(exc)
         print(f"spl gamecontroller: error: {exc}", file=sys.stderr)
+    except Exception as exc:  # noqa: BLE001 - a crash is reported as one, with its traceback in the log
+        status, error = "crashed", f"{type(exc).__name__}: {exc}"
+        traceback.print_exc()
+        print(f"spl gamecontroller: error: crashed: {error}", file=sys.stderr)
     finally:
         recorder.close()
         if node is not None:
@@ -296,7 +348,8 @@ def command(argv: list[str]) -> int:
             slot = penalties.setdefault(f"{team}-{player}", {})
             slot[name] = slot.get(name, 0) + 1
         write_json_atomic(os.path.join(out_dir, "gamecontroller.summary.json"), {
-            "status": status, "score": gc.score(), "game_over": gc.game_over, "half": gc.half,
+            "status": status, "error": error, "score": gc.score(), "game_over": gc.game_over, "half": gc.half,
+            "rejected": node.rejections.summary() if node is not None else {"total": 0, "by_key": {}},
             "goals": [{"team": g.team, "player": g.player, "sim_time": round(g.sim_time, 3), "half": g.half} for g in gc.goals],
             "states": [[round(t, 3), s] for t, s in gc.events],
             "penalties": [{"sim_time": round(t, 3), "robot": f"{team}-{player}", "penalty": name, "by": by}

@@ -13,9 +13,11 @@ Foxglove without their channels merging. Callers name topics relative to the pre
   `CompressedImage`, ...) with the SDK's own schema, so Foxglove's 3D, Image and Log panels show it.
 * `attach(name, media_type, data)`, `add_metadata(name, dict)`.
 
-Log time is simulated time (ns). `close()` finishes the file (summary and indexes) and is
-called on normal exit, on Ctrl-C and on SIGTERM (see `install_shutdown`); a killed writer
-leaves the chunks it had written, which `logs.reader` reads back with a warning.
+Log time is simulated time (ns). The chunk in progress is written out at least every
+`flush_seconds` of wall time (on the next write), so a killed process leaves a readable prefix
+of its log, however quiet the writer; `close()` finishes the file (summary and indexes) and is
+called on normal exit, on Ctrl-C and on SIGTERM (see `install_shutdown`); `logs.reader` reads
+a killed writer's chunks back with a warning.
 
 A `tap` (a callable) sees every message of the topics it selects as it is written: the live
 view forwards them over the bus.
@@ -38,6 +40,9 @@ from logs import codec
 CHUNK_SIZE = 256 * 1024
 """bytes of messages per chunk (before compression): about a second of a robot's log, so a
 killed writer loses about that much, while zstd still sees enough to compress well."""
+FLUSH_SECONDS = 2.0
+"""Wall s after which the next write also writes out the chunk in progress (a quiet writer, such
+as the game controller's, would otherwise keep everything in memory until it closes)."""
 
 
 @dataclass(frozen=True)
@@ -62,7 +67,8 @@ class Recorder:
     """Writes one MCAP file; topics are `prefix + "/" + name`."""
 
     def __init__(self, path: str, metadata: dict[str, Any] | None = None, prefix: str = "",
-                 chunk_size: int = CHUNK_SIZE, tap: Tap | None = None, tap_topics: Callable[[str], bool] | None = None) -> None:
+                 chunk_size: int = CHUNK_SIZE, tap: Tap | None = None, tap_topics: Callable[[str], bool] | None = None,
+                 flush_seconds: float = FLUSH_SECONDS) -> None:
         os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
         self.path = path
         self.prefix = "/" + prefix.strip("/") if prefix.strip("/") else ""
@@ -80,8 +86,11 @@ class Recorder:
         self.messages = 0
         self.attachments: list[str] = []
         self._writer.write_metadata("spl", {"prefix": self.prefix})
+        self.flush_seconds = flush_seconds
         if metadata:
             self.add_metadata("match", metadata)
+        self._writer.flush()
+        self._last_flush = time.monotonic()
 
     def topic(self, name: str) -> str:
         """The full topic of a name relative to the prefix."""
@@ -112,6 +121,10 @@ class Recorder:
         t = _ns(sim_time)
         channel.log(data, log_time=t)
         self.messages += 1
+        now = time.monotonic()
+        if now - self._last_flush >= self.flush_seconds:
+            self._writer.flush()
+            self._last_flush = now
         if self._tap is not None:
             schema, encoding = self._schemas[topic]
             self._to_tap(topic, schema, encoding, t, data)

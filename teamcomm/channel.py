@@ -15,6 +15,7 @@ from collections.abc import Iterable
 
 import zenoh
 
+from spl.intake import Rejections
 from teamcomm.budget import SendPolicy
 from teamcomm.endpoint import DEFAULT_TEAMMATE_TIMEOUT_S, TeamEndpoint, team_key
 from teamcomm.radio import Radio, RadioConfig
@@ -36,9 +37,10 @@ class TeamChannel(TeamEndpoint):
         players_per_team: int = 4,
         teammate_timeout_s: float = DEFAULT_TEAMMATE_TIMEOUT_S,
         prefix: str = "spl",
+        rejections: Rejections | None = None,
     ):
         super().__init__(match, team, player, radio, policy, teammates=teammates, players_per_team=players_per_team,
-                         teammate_timeout_s=teammate_timeout_s, prefix=prefix)
+                         teammate_timeout_s=teammate_timeout_s, prefix=prefix, rejections=rejections)
         self._present: set[int] = set()
         self._presence_changed = threading.Event()
         self._session = session

@@ -18,10 +18,12 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "agent": ("agent.process", "Run one robot's agent process"),
     "params": ("tools.params", "Every module parameter: default, unit, effective value and source"),
     "replay": ("agent.interfaces.replay", "Run a recorded agent log back through the agent's logic"),
+    "router": ("tools.router", "Run the router of one secure match (processes on several machines)"),
     "log-info": ("logs.info", "Summarize an MCAP log: channels, counts, time range"),
     "referee-log": ("tools.referee_log", "The referee's decisions in a field.mcap: penalties with evidence, goals, outs"),
     "accuracy": ("tools.accuracy", "Agents' pose and ball errors against the truth in a match folder"),
     "bench": ("bench.run", "Benchmarks printing JSON figures (match, vision, teamcomm, ...)"),
+    "fuzz": ("tools.fuzz", "Hostile input against every receive path of every process (hypothesis), figures as JSON"),
     "vision": ("tools.vision.frame", "Run vision on a saved frame and print detections"),
     "vision-eval": ("tools.vision.evaluation", "Evaluate vision on rendered scenes against the truth"),
     "colortable": ("tools.vision.colortable_build", "Build a colour table (rendered frames, own images, a robot log) or draw one"),
@@ -50,6 +52,11 @@ def main(argv: list[str] | None = None) -> int:
     if name not in COMMANDS:
         print(f"spl: unknown command {name!r} (spl --help lists the commands)", file=sys.stderr)
         return 2
+    launcher = os.environ.pop("SPL_LAUNCHER_PID", "")
+    if launcher.isdigit():
+        from spl.cliutil import die_with_parent
+
+        die_with_parent(int(launcher))  # started by `spl match`: never outlive it
     module = importlib.import_module(COMMANDS[name][0])
     profile_dir = os.environ.get("SPL_PROFILE")
     try:
@@ -63,9 +70,17 @@ def main(argv: list[str] | None = None) -> int:
                 return int(prof.runcall(module.command, rest) or 0)
             finally:
                 prof.dump_stats(os.path.join(profile_dir, f"{name}-{os.getpid()}.prof"))
-        return int(module.command(rest) or 0)
+        code = int(module.command(rest) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
+        return code
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        # the reader of stdout went away (`spl log-info ... | head`): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        print(f"spl {name}: error: output closed before the end (broken pipe)", file=sys.stderr)
+        return 141
 
 
 if __name__ == "__main__":

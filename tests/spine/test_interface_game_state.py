@@ -1,26 +1,34 @@
 """The agents' simulator interface takes the game state from GameController packets."""
 
+import io
 import threading
 
-from agent.interfaces.simulator import SimulatorInterface
+from agent.interfaces.simulator import SimulatorInterface, SimulatorLink
 from agent.memory.blocks import GameState, RobotIdentity, TeamInfo
 from agent.memory.memory import Memory
 from spl import gc_packet
+from spl.bus import Keys
+from spl.intake import Rejections
 from teamcomm.budget import BudgetPolicy
 
 
 class FakeLink:
-    """What the interface reads of its Zenoh link: packets by 8-bit number."""
+    """What the interface reads of its Zenoh link: packets by 8-bit number (candidates in order of
+    arrival), the first plausible one taken."""
+
+    plausible_game_state = SimulatorLink.plausible_game_state
 
     def __init__(self):
         self.cv = threading.Condition()
+        self.keys = Keys("m")
+        self.rejections = Rejections("spl agent red-2", stream=io.StringIO())
         self.game_states = {}
         self.latest_packet = None
         self.latest_gc_seq = -1
 
     def put(self, data):
         gs = gc_packet.decode_game_state(data)
-        self.game_states[gs.sequence] = data
+        self.game_states.setdefault(gs.sequence, []).append(data)
         self.latest_packet, self.latest_gc_seq = data, gs.sequence
 
     def wait(self, predicate, timeout):
@@ -65,3 +73,4 @@ def test_the_packet_the_frame_names_becomes_the_game_state_block_and_drives_the_
     assert gs.sequence == 300 and gs.received_tick == 20 and gs.team_info("red").score == 3
     assert gs.team_info("red").penalties == [0, 2, 0, 0] and gs.team_info("red").secs_till_unpenalised == [0, 12, 0, 0]
     assert team.policy.remaining == 100  # 400 left for the team, a quarter for this robot
+    assert link.rejections.count() == 0
