@@ -280,7 +280,9 @@ class Waker:
         while True:
             with self._cv:
                 if not self._closed and not self._pending:
-                    self._cv.wait(self._poll)
+                    w = self._watch
+                    # look at least twice per watch period (a short watch is seen in time)
+                    self._cv.wait(min(self._poll, w[0] / 2) if w is not None else self._poll)
                 if self._closed:
                     return
                 items, self._pending = self._pending, []

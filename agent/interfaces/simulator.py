@@ -390,6 +390,8 @@ class SimulatorInterface:
         if tf.tick < tick:
             return  # a frame this agent no longer needs (it joined late, or skipped ahead)
         if tf.tick in self._truth:
+            if self._truth[tf.tick] == tf:
+                return  # the field server repeated an unanswered tick
             self.rejections.refuse(key, RecordError(f"a second truth frame for tick {tf.tick}", "duplicate"), raw)
             return
         self._truth[tf.tick] = tf

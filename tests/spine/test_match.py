@@ -170,10 +170,10 @@ def test_the_full_stack_is_deterministic_too(spl_match):
 
 
 def test_ticks_sent_again_change_nothing(spl_match, tmp_path):
-    # every tick an agent has not answered within 10 ms goes again (truth and sensor frame): the
+    # every tick an agent has not answered within 0.5 ms goes again (truth and sensor frame): the
     # agents answer a repeated tick with the same command, and the game is the same
     plain = match(spl_match, 5, agents="blue-4,red-2", halves=1, half_seconds=8, ready_seconds=3)
-    resent = match(spl_match, 5, agents="blue-4,red-2", halves=1, half_seconds=8, ready_seconds=3, resend_seconds=0.01)
+    resent = match(spl_match, 5, agents="blue-4,red-2", halves=1, half_seconds=8, ready_seconds=3, resend_seconds=0.0005)
     assert resent["game_over"] and plain["game_over"]
     assert resent["ball_trajectory_sha256"] == plain["ball_trajectory_sha256"]
     assert deterministic_part(resent) == deterministic_part(plain)
