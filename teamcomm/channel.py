@@ -21,6 +21,10 @@ from teamcomm.endpoint import DEFAULT_TEAMMATE_TIMEOUT_S, TeamEndpoint, team_key
 from teamcomm.radio import Radio, RadioConfig
 
 
+PRESENCE_POLL_SECONDS = 1.0
+"""s between queries of the teammates' presence tokens while waiting for them."""
+
+
 class TeamChannel(TeamEndpoint):
     """One robot's team-message channel over Zenoh: publisher, subscriber, presence; see `TeamEndpoint`."""
 
@@ -90,7 +94,20 @@ class TeamChannel(TeamEndpoint):
             left = deadline - time.monotonic()
             if left <= 0:
                 return False
-            self._presence_changed.wait(left)
+            if not self._presence_changed.wait(min(left, PRESENCE_POLL_SECONDS)):
+                # a token declared while this subscriber's history query was under way can be
+                # missed by both: ask for the tokens that are alive now
+                self._query_presence()
+
+    def _query_presence(self) -> None:
+        try:
+            replies = self._session.liveliness().get(f"{self._presence_head}*", timeout=PRESENCE_POLL_SECONDS)
+            for reply in replies:
+                sample = getattr(reply, "ok", None)
+                if sample is not None:
+                    self._on_presence(sample)
+        except zenoh.ZError:
+            pass
 
     def close(self) -> None:
         if self._closed:
