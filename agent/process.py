@@ -22,7 +22,7 @@ from agent.parameters import ParameterError, as_tree, parse_param_spec, provider
 from agent.runtime import AgentRuntime
 from agent.vision.module import VisionPerception
 from logs.live import LiveTap, live_topics
-from logs.recorder import Recorder, Shutdown, install_shutdown
+from logs.recorder import Recorder, Shutdown, finishing, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, Keys, check_endpoint, check_match_id, open_session
 from spl.cliutil import ArgumentParser, InjectedFault, fail, non_negative_int, positive_float, prepare_out_dir
@@ -275,6 +275,7 @@ def command(argv: list[str]) -> int:
         traceback.print_exc()
         print(f"spl agent {name}: error: crashed: {error}", file=sys.stderr)
     finally:
+        finishing()
         if agent_log is not None:
             agent_log.close()
         elif recorder is not None:

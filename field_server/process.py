@@ -13,7 +13,7 @@ import json
 from field_server.log_view import FieldLog
 from field_server.referee import RefereeParams
 from logs.live import LiveTap, live_topics
-from logs.recorder import Recorder, Shutdown, install_shutdown
+from logs.recorder import Recorder, Shutdown, finishing, install_shutdown
 from spl import __version__
 from spl.bus import BusError, Endpoints, check_endpoint, check_match_id, open_session
 from spl.cliutil import ArgumentParser, fail, non_negative_float, positive_float, prepare_out_dir, write_json_atomic
@@ -118,6 +118,7 @@ def command(argv: list[str]) -> int:
         traceback.print_exc()
         print(f"spl field-server: error: crashed: {error}", file=sys.stderr)
     finally:
+        finishing()
         summary = server.summary() if server is not None else {}
         if server is not None:
             try:

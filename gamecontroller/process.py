@@ -33,7 +33,7 @@ import traceback
 import zenoh
 
 from gamecontroller.state_machine import GameController, MatchRules
-from logs.recorder import Recorder, Shutdown, install_shutdown
+from logs.recorder import Recorder, Shutdown, finishing, install_shutdown
 from spl import __version__
 from spl import gc_packet
 from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, undeclare_all, Endpoints, Keys, check_endpoint, check_match_id, open_session
@@ -333,6 +333,7 @@ def command(argv: list[str]) -> int:
         traceback.print_exc()
         print(f"spl gamecontroller: error: crashed: {error}", file=sys.stderr)
     finally:
+        finishing()
         recorder.close()
         if node is not None:
             node.close()

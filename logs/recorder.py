@@ -198,3 +198,16 @@ def install_shutdown() -> None:
         raise Shutdown(f"signal {signum}")
 
     signal.signal(signal.SIGTERM, handler)
+
+
+def finishing() -> None:
+    """Called by a process's `finally` once it starts finishing its logs: from then on SIGTERM and
+    Ctrl-C are ignored. A process often gets two stop signals (its own, and the end of the server it
+    talks to); a second `Shutdown` raised inside the cleanup would leave a log unfinished and a
+    Zenoh session open, and the process would never exit. The cleanup is bounded; SIGKILL still
+    works."""
+    try:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:
+        pass  # not the main thread: signals are not delivered here anyway

@@ -36,7 +36,7 @@ from spl.messages import GameState
 from spl.penalties import DEFAULT_REFEREE_CONFIG, load_referee_config
 from field_server.referee import RefereeParams
 from spl.udp import DEFAULT_BROADCAST, check_port, check_udp_address
-from logs.recorder import Shutdown, install_shutdown
+from logs.recorder import Shutdown, finishing, install_shutdown
 from spl.bus import (FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, Endpoints, Keys, agent_role, check_match_id, free_port, open_router,
                      open_session, port_in_use)
 from spl.cliutil import (ArgumentParser, check_writable_dir, fail, non_negative_float, non_negative_int, positive_float, run_folder,
@@ -668,10 +668,12 @@ def command(argv: list[str]) -> int:
     try:
         summary = launcher.run()
     except (KeyboardInterrupt, Shutdown):
+        finishing()
         launcher.terminate()
         print("spl match: interrupted; every process was stopped and its log finished", file=sys.stderr)
         return 130
     except (RuntimeError, BusError) as exc:
+        finishing()
         launcher.terminate()
         return fail("spl match", str(exc), code=1)
     finally:

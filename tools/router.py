@@ -17,7 +17,7 @@ from __future__ import annotations
 import os
 import threading
 
-from logs.recorder import Shutdown, install_shutdown
+from logs.recorder import Shutdown, finishing, install_shutdown
 from spl.bus import BusError, Keys, check_endpoint, check_match_id, is_loopback, open_router
 from spl.cliutil import ArgumentParser, fail, prepare_out_dir
 from spl.security import REFEREE_USER, ROUTER_USER, SECURE_DIR, USERS_FILE, Credentials, access_control, write_credentials
@@ -78,6 +78,7 @@ def command(argv: list[str]) -> int:
     except (KeyboardInterrupt, Shutdown):
         pass
     finally:
+        finishing()
         router.close()
     return 0
 
