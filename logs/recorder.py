@@ -194,8 +194,14 @@ class Shutdown(Exception):
 def install_shutdown() -> None:
     """Turn SIGTERM into a `Shutdown` exception (and keep Ctrl-C as KeyboardInterrupt)."""
 
+    raised = []
+
     def handler(signum, frame):  # noqa: ARG001
-        raise Shutdown(f"signal {signum}")
+        # Once only: a child of a multi-threaded launcher that dies gets one SIGTERM per thread it is
+        # handed to on the way (PR_SET_PDEATHSIG fires again each time its parent thread exits).
+        if not raised:
+            raised.append(signum)
+            raise Shutdown(f"signal {signum}")
 
     signal.signal(signal.SIGTERM, handler)
 

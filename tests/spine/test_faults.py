@@ -57,8 +57,11 @@ def test_a_match_that_loses_every_robot_of_a_team_ends_and_says_so(tmp_path):
     assert s["failures"] == [{"process": "field-server", "exit_code": 1, "why": "team_lost: every robot of team red stopped (red-1)"}]
 
 
-def _pids_of(match_id: str) -> list[int]:
+def _pids_of(match_id: str, folder) -> list[int]:
+    """Processes of this test's match: its match id and its run folder (another run of the suite
+    on the same machine may use the same match id)."""
     out = []
+    where = str(folder).encode()
     for pid in os.listdir("/proc"):
         if not pid.isdigit():
             continue
@@ -67,7 +70,8 @@ def _pids_of(match_id: str) -> list[int]:
                 args = fh.read().split(b"\0")
         except OSError:
             continue
-        if b"--match-id" in args and match_id.encode() in args and pid != str(os.getpid()):
+        if (b"--match-id" in args and match_id.encode() in args and pid != str(os.getpid())
+                and any(a.startswith(where) for a in args)):
             out.append(int(pid))
     return out
 
@@ -88,14 +92,14 @@ def _start(tmp_path, match_id, *args):
 def test_killing_the_launcher_stops_every_process_and_their_logs_are_finished(tmp_path):
     p = _start(tmp_path, "orphans", "--agents", "blue-4,red-1", "--half-seconds", "60")
     time.sleep(2.0)
-    children = [pid for pid in _pids_of("orphans") if pid != p.pid]
+    children = [pid for pid in _pids_of("orphans", tmp_path) if pid != p.pid]
     assert len(children) == 4
     p.send_signal(signal.SIGKILL)
     p.wait()
     deadline = time.monotonic() + 20
-    while _pids_of("orphans") and time.monotonic() < deadline:
+    while _pids_of("orphans", tmp_path) and time.monotonic() < deadline:
         time.sleep(0.2)
-    assert _pids_of("orphans") == []
+    assert _pids_of("orphans", tmp_path) == []
     run = tmp_path / "orphans"
     for name in ("field", "gamecontroller", "blue-4", "red-1"):
         assert summarize(str(run / f"{name}.mcap"))["finished"], name  # each got SIGTERM and finished its log
@@ -104,7 +108,7 @@ def test_killing_the_launcher_stops_every_process_and_their_logs_are_finished(tm
 def test_a_game_controller_killed_outright_leaves_a_readable_log_and_a_named_failure(tmp_path):
     p = _start(tmp_path, "gckill", "--agents", "blue-4,red-1", "--half-seconds", "60", "--json")
     time.sleep(4.0)  # past the log's first flush
-    gc = [pid for pid in _pids_of("gckill") if b"gamecontroller" in open(f"/proc/{pid}/cmdline", "rb").read().split(b"\0")]
+    gc = [pid for pid in _pids_of("gckill", tmp_path) if b"gamecontroller" in open(f"/proc/{pid}/cmdline", "rb").read().split(b"\0")]
     assert len(gc) == 1
     os.kill(gc[0], signal.SIGKILL)
     assert p.wait(timeout=120) == 1
