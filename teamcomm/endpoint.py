@@ -46,18 +46,21 @@ from teamcomm.events import CORRUPTED, DELIVERED, DROPPED, DUPLICATED, REJECTED,
 from teamcomm.message import (
     MAX_PLAYER,
     EncodeError,
+    Inspection,
     Peek,
     RejectReason,
     TeamMessageDecoder,
-    _Reject,
-    decode_unchecked,
     encode,
-    peek,
+    inspect,
+    received_copy,
     send_time_ms,
 )
 from teamcomm.radio import Fate, Radio, RadioConfig, flip_bits, robot_id
 
 DEFAULT_TEAMMATE_TIMEOUT_S = 5.0
+_INSPECTIONS_KEPT = 64
+"""bytes inspected and kept for the other receivers of a shared memo (then it starts over)"""
+_PARSED_KEYS_KEPT = 64
 
 
 def team_key(prefix: str, match: str, team: str, player: int | str) -> str:
@@ -76,6 +79,9 @@ class _Due:
     data: bytes
     fate: Fate
     flipped_bits: tuple[int, ...]
+    message: TeamMessageIn | None = None
+    """the body as decoded on arrival (intact copies are handed over as a `received_copy` of it)"""
+    team: str = ""
 
 
 class TeamEndpoint:
@@ -132,6 +138,10 @@ class TeamEndpoint:
         """the earliest received_time in `_latest` (no teammate times out before it is too old)"""
         self.counters = {"sent": 0, "delivered": 0, "dropped": 0, "rejected": 0, "duplicated": 0, "corrupted": 0}
         self.last_wait_missing: dict[int, int] = {}
+        self.inspections: dict[bytes, Inspection] | None = None
+        """Inspections of arrived bytes shared by the receivers of one process (a transport that
+        hands the same bytes to several endpoints sets it; `inspect` is a pure function)"""
+        self._parsed_keys: dict[str, tuple[str, int] | None] = {}
 
     # -- transport ---------------------------------------------------------------------------------
     def _publish(self, data: bytes) -> None:
@@ -181,12 +191,29 @@ class TeamEndpoint:
 
     # -- receiving ---------------------------------------------------------------------------------
     def _parse_key(self, key: str) -> tuple[str, int] | None:
-        if not key.startswith(self._key_head):
-            return None
-        parts = key[len(self._key_head) :].split("/")
-        if len(parts) != 2 or not parts[1].isdigit():
-            return None
-        return parts[0], int(parts[1])
+        try:
+            return self._parsed_keys[key]
+        except KeyError:
+            pass
+        parsed = None
+        if key.startswith(self._key_head):
+            parts = key[len(self._key_head) :].split("/")
+            if len(parts) == 2 and parts[1].isdigit():
+                parsed = parts[0], int(parts[1])
+        if len(self._parsed_keys) < _PARSED_KEYS_KEPT:
+            self._parsed_keys[key] = parsed
+        return parsed
+
+    def _inspect(self, data: bytes) -> Inspection:
+        memo = self.inspections
+        if memo is None or type(data) is not bytes:
+            return inspect(data)
+        got = memo.get(data)
+        if got is None:
+            if len(memo) >= _INSPECTIONS_KEPT:
+                memo.clear()
+            got = memo[data] = inspect(data)
+        return got
 
     def _reject_now(self, reason: RejectReason, sender: str, sequence: int = 0, size: int = 0, key: str = "", data: bytes = b"",
                     detail: str = "") -> None:
@@ -214,7 +241,8 @@ class TeamEndpoint:
             if key_team != self.team:
                 self._reject_now(RejectReason.WRONG_TEAM, sender, size=len(data), key=key, data=data)
                 continue
-            pk = peek(data)
+            seen = self._inspect(data)
+            pk = seen.peek
             if not isinstance(pk, Peek):
                 self._reject_now(pk, sender, size=len(data), key=key, data=data)
                 continue
@@ -224,13 +252,8 @@ class TeamEndpoint:
                 reason, detail = implausible
                 self._reject_now(reason, sender, pk.sequence, len(data), key=key, data=data, detail=detail)
                 continue
-            try:
-                decode_unchecked(data)  # the body too, before the radio counts the message as sent
-            except _Reject as r:
-                self._reject_now(r.reason, sender, pk.sequence, len(data), key=key, data=data)
-                continue
-            except Exception:  # noqa: BLE001 - a malformed message must never raise
-                self._reject_now(RejectReason.OUT_OF_RANGE, sender, pk.sequence, len(data), key=key, data=data)
+            if seen.body_reject is not None:  # the body too, before the radio counts the message as sent
+                self._reject_now(seen.body_reject, sender, pk.sequence, len(data), key=key, data=data)
                 continue
             if prev is None or pk.sequence > prev[0] or pk.send_time_ms > prev[1]:
                 self._arrived[key_player] = (pk.sequence, pk.send_time_ms, pk.tick)
@@ -243,7 +266,8 @@ class TeamEndpoint:
                     self._push(fate.send_tick + 1, _Due(key_player, fate.sequence, 0, fate.send_tick, b"", fate, ()))
                     continue
                 for d in fate.deliveries:
-                    self._push(d.delivery_tick, _Due(key_player, fate.sequence, d.copy, fate.send_tick, data, fate, d.flipped_bits))
+                    self._push(d.delivery_tick, _Due(key_player, fate.sequence, d.copy, fate.send_tick, data, fate, d.flipped_bits,
+                                                     seen.message, seen.team))
 
     def _implausible(self, pk: Peek, prev: tuple[int, int, int] | None) -> tuple[RejectReason, str] | None:
         """Why a physically arrived message cannot be its sender's, or None (see the module doc)."""
@@ -286,13 +310,17 @@ class TeamEndpoint:
             if copy:
                 self.counters["duplicated"] += 1
                 events.append(TeamCommEvent(DUPLICATED, RX, "", sender, robot, seq, copy, tick, send_tick, due_tick, size))
-            data = item.data
             if item.flipped_bits:
                 self.counters["corrupted"] += 1
-                data = flip_bits(data, item.flipped_bits)
+                data = flip_bits(item.data, item.flipped_bits)
                 events.append(TeamCommEvent(CORRUPTED, RX, _bits_reason(item.flipped_bits, size), sender, robot, seq, copy, tick, send_tick,
                                             due_tick, size))
-            msg, reason = self.decoder.decode(data, self.team, item.player, sim_time)
+                msg, reason = self.decoder.decode(data, self.team, item.player, sim_time)
+            elif item.message is not None:
+                # intact: the body decoded on arrival, so only the per-sender checks are left
+                msg, reason = self.decoder.accept(received_copy(item.message, sim_time), item.team, self.team, item.player)
+            else:
+                msg, reason = self.decoder.decode(item.data, self.team, item.player, sim_time)
             if msg is None:
                 self.counters["rejected"] += 1
                 events.append(TeamCommEvent(REJECTED, RX, reason.value if reason else "", sender, robot, seq, copy, tick, send_tick, due_tick, size))

@@ -21,9 +21,12 @@ class LocalTeamAir:
 
     def __init__(self) -> None:
         self._listeners: dict[str, list[TeamEndpoint]] = {}
+        self._inspections: dict[str, dict] = {}
 
     def join(self, endpoint: TeamEndpoint) -> None:
         self._listeners.setdefault(endpoint.subscription_key, []).append(endpoint)
+        # the same bytes reach every teammate: their header and body are inspected once
+        endpoint.inspections = self._inspections.setdefault(endpoint.subscription_key, {})
 
     def publish(self, subscription_key: str, key: str, data: bytes) -> None:
         for ep in self._listeners.get(subscription_key, ()):

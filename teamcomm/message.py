@@ -38,6 +38,8 @@ from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from typing import Any
 
+from msgspec.structs import replace as _replace
+
 from spl.messages import TeamMessageIn, TeamMessageOut, TrackedRobot
 
 MAGIC = b"TC"
@@ -581,6 +583,17 @@ def peek(data: bytes) -> Peek | RejectReason:
         return RejectReason.WRONG_SIZE
 
 
+def received_copy(msg: TeamMessageIn, received_time: float) -> TeamMessageIn:
+    """A copy of a decoded message (its lists and opponents too) received at `received_time`:
+    what `decode_unchecked(data, received_time)` gives for the bytes `msg` was decoded from."""
+    return _replace(
+        msg,
+        received_time=received_time,
+        ball_covariance=list(msg.ball_covariance),
+        opponents=[_replace(o, covariance=list(o.covariance)) for o in msg.opponents],
+    )
+
+
 def _section_values(codec: _SectionCodec, section: Section, value: int, total: int, offset: int) -> list[Any]:
     values = codec.unpack((value >> (total - offset - codec.bits)) & codec.mask)
     if values is None:
@@ -652,6 +665,34 @@ def decode_unchecked(data: bytes, received_time: float = 0.0) -> tuple[TeamMessa
     return msg, h[_H_TEAM]
 
 
+@dataclass(frozen=True, slots=True)
+class Inspection:
+    """What a receiver learns from a message's bytes before the radio sees it: its header (`peek`)
+    and its body (`decode_unchecked` with receive time 0), or why either was refused."""
+
+    peek: Peek | RejectReason
+    body_reject: RejectReason | None
+    """None when the body decoded (then `message` and `team` hold it)"""
+    message: TeamMessageIn | None
+    team: str
+
+
+def inspect(data: bytes) -> Inspection:
+    """`peek`, then (when the header passes) `decode_unchecked`; never raises. A pure function of
+    the bytes: receivers of the same bytes in one process may share the result (never hand its
+    message on; `received_copy` gives each receiver its own)."""
+    pk = peek(data)
+    if not isinstance(pk, Peek):
+        return Inspection(pk, None, None, "")
+    try:
+        msg, team = decode_unchecked(data)
+    except _Reject as r:
+        return Inspection(pk, r.reason, None, "")
+    except Exception:  # noqa: BLE001 - a malformed message must never raise
+        return Inspection(pk, RejectReason.OUT_OF_RANGE, None, "")
+    return Inspection(pk, None, msg, team)
+
+
 @dataclass(slots=True)
 class _SenderState:
     sequence: int
@@ -678,6 +719,19 @@ class TeamMessageDecoder:
         """(message, None) when accepted, (None, reason) when rejected. Never raises."""
         try:
             msg, team = decode_unchecked(data, received_time)
+        except _Reject as r:
+            self.rejected[r.reason] += 1
+            return None, r.reason
+        except Exception:  # noqa: BLE001 - a malformed message must never raise
+            self.rejected[RejectReason.OUT_OF_RANGE] += 1
+            return None, RejectReason.OUT_OF_RANGE
+        return self.accept(msg, team, key_team, key_player)
+
+    def accept(
+        self, msg: TeamMessageIn, team: str, key_team: str, key_player: int
+    ) -> tuple[TeamMessageIn | None, RejectReason | None]:
+        """`decode`'s per-sender checks of a message `decode_unchecked` gave (with its sender's team)."""
+        try:
             if team != key_team or msg.player != key_player:
                 raise _Reject(RejectReason.SENDER_MISMATCH)
             if team != self.team:

@@ -323,8 +323,11 @@ def flip_bits(data: bytes, positions: tuple[int, ...]) -> bytes:
 _U53 = 1.0 / (1 << 53)
 
 
+_EIGHT_WORDS = struct.Struct("<8Q")
+
+
 def _uniforms(digest: bytes) -> list[float]:
-    return [(w >> 11) * _U53 for w in struct.unpack("<8Q", digest)]
+    return [(w >> 11) * _U53 for w in _EIGHT_WORDS.unpack(digest)]
 
 
 def _normal(u1: float, u2: float) -> float:
@@ -378,12 +381,19 @@ class Radio:
         self.stats: dict[tuple[str, str], LinkStats] = {}
         self._tick_us = config.tick_ms * 1000
         self._links: dict[tuple[str, str], bytes] = {}
+        self._hashers: dict[tuple[bytes, bytes], Any] = {}
 
     def delivery_tick(self, send_tick: int, delay_us: int) -> int:
         return send_tick + max(1, -(-delay_us // self._tick_us))
 
     def _draws(self, link: bytes, sequence: int, purpose: bytes) -> list[float]:
-        h = hashlib.blake2b(link + purpose + sequence.to_bytes(8, "little"), digest_size=64, key=self._key)
+        # keyed BLAKE2b of link + purpose + sequence: the keyed state after link + purpose is kept
+        # per link and purpose and copied (the same digest as hashing the whole input at once)
+        start = self._hashers.get((link, purpose))
+        if start is None:
+            start = self._hashers[(link, purpose)] = hashlib.blake2b(link + purpose, digest_size=64, key=self._key)
+        h = start.copy()
+        h.update(sequence.to_bytes(8, "little"))
         return _uniforms(h.digest())
 
     def _fate(
@@ -391,15 +401,29 @@ class Radio:
     ) -> Fate:
         cfg = self.config
         imp = cfg.impairment(sender, receiver, send_time_ms)
-        u = self._draws(link, sequence, b"m")
         ge = imp.burst
+        if ge is None and imp.loss <= 0.0 and imp.duplicate <= 0.0 and imp.corrupt <= 0.0 and imp.reorder <= 0.0 and imp.jitter_ms <= 0.0:
+            # an unimpaired link: no draw could change the fate (each is compared with a zero
+            # probability), so none is made; the fate is the one the draws would give
+            chain.bad = False
+            drop: DropReason | None = None
+            if cfg.partitions and cfg.partitioned(sender, receiver, send_time_ms):
+                drop = DropReason.PARTITION
+            elif gap:
+                drop = DropReason.NOT_RECEIVED
+            deliveries: tuple[Delivery, ...] = ()
+            if drop is None:
+                delay_us = max(0, round(imp.delay_ms * 1000.0))
+                deliveries = (Delivery(0, delay_us, self.delivery_tick(send_tick, delay_us), (), False),)
+            return Fate(sender, receiver, sequence, send_tick, send_time_ms, drop, False, deliveries, gap)
+        u = self._draws(link, sequence, b"m")
         if ge is None:
             chain.bad = False
         elif chain.bad:
             chain.bad = not (u[0] < ge.p_bad_to_good)
         else:
             chain.bad = u[0] < ge.p_good_to_bad
-        drop: DropReason | None = None
+        drop = None
         if cfg.partitions and cfg.partitioned(sender, receiver, send_time_ms):
             drop = DropReason.PARTITION
         elif ge is not None and u[1] < (ge.loss_bad if chain.bad else ge.loss_good):
@@ -408,7 +432,7 @@ class Radio:
             drop = DropReason.LOSS
         elif gap:
             drop = DropReason.NOT_RECEIVED
-        deliveries: tuple[Delivery, ...] = ()
+        deliveries = ()
         if drop is None:
             extra = self._draws(link, sequence, b"x") if (u[3] < imp.duplicate or u[5] < imp.corrupt) else None
             reordered = u[4] < imp.reorder
