@@ -118,16 +118,27 @@ def limit_command(vx: float, vy: float, omega: float) -> tuple[float, float, flo
 def accelerate(vel, target: Sequence[float], dt: float) -> bool:
     """Move the executed walk speeds `vel` (3 values, changed in place) towards `target` within the
     acceleration limits; True when the robot is moving afterwards."""
-    moving = False
-    for i in range(3):
-        a = WALK_ACCELERATION[i] * dt
-        v = vel[i]
-        dv = target[i] - v
-        v += a if dv > a else -a if dv < -a else dv
-        vel[i] = v
-        if v > 1e-6 or v < -1e-6:
-            moving = True
-    return moving
+    # the same step on each axis, written out (this runs for every robot on every tick)
+    tx, ty, to = target
+    a = _ACC_X * dt
+    v = vel[0]
+    dv = tx - v
+    v += a if dv > a else -a if dv < -a else dv
+    vel[0] = vx = v
+    a = _ACC_Y * dt
+    v = vel[1]
+    dv = ty - v
+    v += a if dv > a else -a if dv < -a else dv
+    vel[1] = vy = v
+    a = _ACC_OMEGA * dt
+    v = vel[2]
+    dv = to - v
+    v += a if dv > a else -a if dv < -a else dv
+    vel[2] = v
+    return vx > 1e-6 or vx < -1e-6 or vy > 1e-6 or vy < -1e-6 or v > 1e-6 or v < -1e-6
+
+
+_ACC_X, _ACC_Y, _ACC_OMEGA = WALK_ACCELERATION
 
 
 def executed_speeds(vel: Sequence[float], noise: WalkNoise, z: Sequence[float] | None) -> tuple[float, float, float]:

@@ -143,10 +143,11 @@ class LightRobot:
     falls: int = 0
     moved: tuple[float, float] = (0.0, 0.0)
     """mm/s: how fast the robot actually moved in the last step (field frame), collisions included."""
+    key: str = field(init=False, repr=False, compare=False)
+    """team-player, e.g. blue-1"""
 
-    @property
-    def key(self) -> str:
-        return f"{self.team}-{self.player}"
+    def __post_init__(self) -> None:
+        self.key = f"{self.team}-{self.player}"
 
 
 class LightWorld:
@@ -434,9 +435,10 @@ class LightWorld:
         hl = self.geometry.carpet_length / 2.0 + 1500.0
         hw = self.geometry.carpet_width / 2.0 + 1500.0
         for r, (x0, y0) in zip(robots, start):
-            r.x = clamp(r.x, -hl, hl)
-            r.y = clamp(r.y, -hw, hw)
-            r.moved = ((r.x - x0) / dt, (r.y - y0) / dt)
+            x, y = r.x, r.y  # clamped to the carpet and its surroundings (`clamp`, written out)
+            r.x = x = -hl if x < -hl else hl if x > hl else x
+            r.y = y = -hw if y < -hw else hw if y > hw else y
+            r.moved = ((x - x0) / dt, (y - y0) / dt)
         self.sim_time += dt
 
     # ---- reading ------------------------------------------------------------------------------

@@ -106,6 +106,7 @@ class TeamEndpoint:
         teammate_timeout_s: float = DEFAULT_TEAMMATE_TIMEOUT_S,
         prefix: str = "spl",
         rejections: Rejections | None = None,
+        sender_fates: bool = True,
     ):
         if not 1 <= player <= MAX_PLAYER:
             raise ValueError(f"player must be 1..{MAX_PLAYER}, got {player}")
@@ -116,6 +117,9 @@ class TeamEndpoint:
         mates = range(1, players_per_team + 1) if teammates is None else teammates
         self.teammates = tuple(sorted({int(p) for p in mates} - {player}))
         self.teammate_timeout_s = teammate_timeout_s
+        self.sender_fates = sender_fates
+        """Whether `send` computes the radio's fate on every teammate link (the sender's log
+        records and its radio statistics); receivers compute their own fates either way."""
         self.decoder = TeamMessageDecoder(team)
         self.key = team_key(prefix, match, team, player)
         self.subscription_key = team_key(prefix, match, team, "*")
@@ -184,6 +188,8 @@ class TeamEndpoint:
         t_ms = send_time_ms(sim_time)
         n = len(data)
         events = [TeamCommEvent(kind=SENT, side=TX, reason=decision.reason, sender=self.robot, sequence=seq, tick=tick, send_tick=tick, size=n)]
+        if not self.sender_fates:
+            return events
         for mate in self.teammates:
             for fate in self.radio.fates(self.robot, robot_id(self.team, mate), seq, tick, t_ms):
                 events.extend(_fate_events(fate, TX, tick, n))

@@ -49,9 +49,10 @@ class LocalTeamEndpoint(TeamEndpoint):
         players_per_team: int = 4,
         teammate_timeout_s: float = DEFAULT_TEAMMATE_TIMEOUT_S,
         prefix: str = "spl",
+        sender_fates: bool = True,
     ):
         super().__init__(match, team, player, radio, policy, teammates=teammates, players_per_team=players_per_team,
-                         teammate_timeout_s=teammate_timeout_s, prefix=prefix)
+                         teammate_timeout_s=teammate_timeout_s, prefix=prefix, sender_fates=sender_fates)
         self.air = air
         air.join(self)
 

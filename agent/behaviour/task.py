@@ -17,6 +17,8 @@ class Task:
         self.params = params
         self.subtask: Task | None = None
         self.frames = 0
+        self._trace_head: tuple[int, str] | None = None
+        """(depth, the trace line up to the frame count) of a task showing the default state"""
 
     @property
     def name(self) -> str:
@@ -35,7 +37,15 @@ class Task:
 
     def run(self, ctx: "Context", depth: int = 0) -> None:
         self.frames += 1
-        ctx.trace.append("  " * depth + self.name + _fmt(self.state_vars()))
+        if type(self).state_vars is Task.state_vars and type(self).name is Task.name and "frames" not in self.params:
+            # the default state: the parameters (fixed for the task's life), then the frame count
+            head = self._trace_head
+            if head is None or head[0] != depth:
+                params = _fmt(self.params)
+                head = self._trace_head = (depth, "  " * depth + type(self).__name__ + (params[:-1] + ", " if params else " (") + "frames=")
+            ctx.trace.append(f"{head[1]}{self.frames})")
+        else:
+            ctx.trace.append("  " * depth + self.name + _fmt(self.state_vars()))
         nxt = self.step(ctx)
         if nxt is not None and (self.subtask is None or type(nxt) is not type(self.subtask) or nxt.params != self.subtask.params):
             self.subtask = nxt
@@ -46,10 +56,7 @@ class Task:
 def _fmt(v: dict[str, Any]) -> str:
     if not v:
         return ""
-    parts = []
-    for k, x in v.items():
-        parts.append(f"{k}={x:.3g}" if isinstance(x, float) else f"{k}={x}")
-    return " (" + ", ".join(parts) + ")"
+    return " (" + ", ".join([f"{k}={x:.3g}" if isinstance(x, float) else f"{k}={x}" for k, x in v.items()]) + ")"
 
 
 class Context:

@@ -154,8 +154,10 @@ class HeadlessGame:
             endpoint = None
             if s.team_policy != "off":
                 mates = [int(a.split("-")[1]) for a in s.agents if a.startswith(team + "-")]
+                # a headless game writes no log: the sender's view of the radio (its log records) is left out;
+                # every receiver computes the fates that decide what it gets, as in a match
                 endpoint = LocalTeamEndpoint(self.air, self.match_id, team, player, radio=radio, policy=make_policy(s.team_policy),
-                                             teammates=mates)
+                                             teammates=mates, sender_fates=False)
             self.robots.append(Robot(key, team, player, HeadlessInterface(runtime, endpoint), endpoint, functools.partial(self.world.sensors, key)))
         self.tick = 0
         self.events_pending: list[RefereeEvent] = []
