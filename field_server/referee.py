@@ -268,6 +268,8 @@ class _Held:
         return -1.0
 
     def forget(self, robot: str) -> None:
+        if not self.since:
+            return
         for k in [k for k in self.since if robot in (k if isinstance(k, tuple) else (k,))]:
             del self.since[k], self.last[k]
 

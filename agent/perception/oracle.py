@@ -179,22 +179,21 @@ view without the polygon test; closer ones take the exact test, so the answer is
 
 def _bounded_footprint(rays: list[tuple[bool, float, float, float]], max_range: float) -> tuple:
     """(polygon, min x, max x, min y, max y): `footprint_polygon` and its bounding box widened by the margin."""
-    xs = []
-    ys = []
+    pts = []
     for ground, x, y, d in rays:
         if ground:
             if d > max_range:
                 x, y = x * max_range / d, y * max_range / d
         else:
             x, y = x * max_range, y * max_range
-        xs.append(x)
-        ys.append(y)
+        pts.append((x, y))
+    xs = [q[0] for q in pts]
+    ys = [q[1] for q in pts]
     # counter-clockwise around the centre: the order `footprint_polygon` sorts into
     mx = sum(xs) / len(xs)
     my = sum(ys) / len(ys)
     atan2 = math.atan2
-    keys = [atan2(y - my, x - mx) for x, y in zip(xs, ys)]
-    poly = [(xs[i], ys[i]) for i in sorted(range(len(keys)), key=keys.__getitem__)]
+    poly = sorted(pts, key=lambda q: atan2(q[1] - my, q[0] - mx))
     m = FOOTPRINT_MARGIN
     return poly, min(xs) - m, max(xs) + m, min(ys) - m, max(ys) + m
 
@@ -267,10 +266,18 @@ class OraclePerception(Module):
         noisy = _noise_model(p, self.rng.standard_normal)
         fp_cache: dict[float | None, tuple] = {}
         m = FOOTPRINT_MARGIN
+        # `_cuts(rays, range)` for every range at once: a ray above the horizon, or one reaching farther
+        sky = False
+        farthest = 0.0
+        for ground, _x, _y, d in rays:
+            if not ground:
+                sky = True
+            elif d > farthest:
+                farthest = d
 
         def footprint(rng_mm: float) -> tuple:
             # ranges that cut no ray share one polygon (the same points in the same order)
-            key = rng_mm if _cuts(rays, rng_mm) else None
+            key = rng_mm if sky or farthest > rng_mm else None
             got = fp_cache.get(key)
             if got is None:
                 got = fp_cache[key] = _bounded_footprint(rays, rng_mm)
