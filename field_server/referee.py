@@ -81,10 +81,11 @@ class RobotObservation:
     active: bool = True
     falls: int = 0
     """falls so far (a running count)"""
+    key: str = field(default="", init=False, repr=False, compare=False)
+    """team-player, e.g. blue-1 (the rules key their state by it)"""
 
-    @property
-    def key(self) -> str:
-        return f"{self.team}-{self.player}"
+    def __post_init__(self) -> None:
+        self.key = f"{self.team}-{self.player}"
 
 
 @dataclass
@@ -293,7 +294,8 @@ class PenaltyReferee:
 
     def _forget(self, key: str) -> None:
         for h in self._held.values():
-            h.forget(key)
+            if h.since:
+                h.forget(key)
         self._fall_times.pop(key, None)
 
     # -- geometry --------------------------------------------------------------------------------

@@ -28,6 +28,8 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
 
+import msgspec
+
 MAX_FLIPPED_BIT = 128 * 8
 """Bit positions of corruption are drawn below this and taken modulo the message's length in bits."""
 MAX_STEPPED_GAP = 100_000
@@ -274,8 +276,9 @@ def _resolve(default: LinkImpairment, rules: tuple[LinkRule, ...]) -> LinkImpair
 
 
 # ---- fates ---------------------------------------------------------------------------------------
-@dataclass(frozen=True, slots=True)
-class Delivery:
+# Fates and deliveries are immutable records made for every message on every link: msgspec's
+# frozen structs build in a tenth of a frozen dataclass's time.
+class Delivery(msgspec.Struct, frozen=True):
     """One copy of a message that reaches the receiver."""
 
     copy: int
@@ -287,8 +290,7 @@ class Delivery:
     reordered: bool = False
 
 
-@dataclass(frozen=True, slots=True)
-class Fate:
+class Fate(msgspec.Struct, frozen=True):
     """What the radio does with one message on one link."""
 
     sender: str
