@@ -15,7 +15,9 @@ robot's modules from the runtime's per-robot streams, the radio's fates from the
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import gc
 import hashlib
 import json
 import math
@@ -53,6 +55,26 @@ WORLD_MODELS = ("ground_truth", "simple", "ukf")
 PENALTY_NAMES = {int(p): p.name.lower() for p in Penalty}
 GC_PERIOD_TICKS = 10
 """Ticks between clock frames to the game controller (the field server's 100 ms)."""
+
+
+COLLECTOR_FIRST_GENERATION = 100_000
+"""Allocations between runs of the cyclic garbage collector's youngest generation during a game (Python's default: 700)."""
+
+
+@contextlib.contextmanager
+def fewer_collections():
+    """A game builds many short-lived records every tick and keeps few (they are freed by reference
+    counting, not by the cyclic collector): the collector's youngest generation runs every
+    `COLLECTOR_FIRST_GENERATION` allocations, and what exists before the game is not scanned again
+    (`gc.freeze`). Restored afterwards. Collection never changes what a game computes."""
+    before = gc.get_threshold()
+    gc.freeze()
+    gc.set_threshold(COLLECTOR_FIRST_GENERATION, before[1], before[2])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*before)
+        gc.unfreeze()
 
 
 def load_kick_outcome(path: str = KICK_OUTCOME_PATH) -> KickOutcome:
@@ -267,10 +289,11 @@ class HeadlessGame:
         cpu0 = time.process_time()
         limit = self.settings.max_sim_seconds
         on_tick = self.on_tick
-        while not self.game_over and self.world.sim_time < limit:
-            self.step()
-            if on_tick is not None and on_tick(self):
-                break
+        with fewer_collections():
+            while not self.game_over and self.world.sim_time < limit:
+                self.step()
+                if on_tick is not None and on_tick(self):
+                    break
         self.wall_seconds = time.perf_counter() - wall0
         self.cpu_seconds = time.process_time() - cpu0
         return self.summary()
