@@ -81,20 +81,20 @@ class FieldGeometry:
     ball_mass: float = 0.055
     """Ball mass (kg)."""
 
-    # ---- derived geometry -------------------------------------------------------------------
-    @property
+    # ---- derived geometry (computed once: the dimensions are frozen, and these are read every frame) ----
+    @cached_property
     def half_length(self) -> float:
         return self.field_length / 2.0
 
-    @property
+    @cached_property
     def half_width(self) -> float:
         return self.field_width / 2.0
 
-    @property
+    @cached_property
     def carpet_length(self) -> float:
         return self.field_length + 2 * self.border
 
-    @property
+    @cached_property
     def carpet_width(self) -> float:
         return self.field_width + 2 * self.border
 
