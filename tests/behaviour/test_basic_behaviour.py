@@ -62,6 +62,31 @@ def test_the_trace_shows_the_tree_with_state_variables():
     assert ctx.trace == ["Parent (frames=1)", "  Counter (n=7, frames=1)"]
 
 
+class Phased(Task):
+    """Shows its own state instead of the default one."""
+
+    def state_vars(self):
+        return {"phase": "align", "frames": self.frames}
+
+
+def test_trace_lines_keep_the_format_over_frames_and_depths():
+    """The default state's line (parameters, then the frame count) is the same whether a task runs
+    for the first time, again, or at another depth; a task with its own state shows that."""
+    task = Counter(x=1234.5678, y=-0.000123, mode="ready", n=3)
+    plain, phased = Counter(), Phased(x=1.5)
+    ctx = Context(calls=[])
+    for depth in (0, 0, 2, 1):
+        for t in (task, plain, phased):
+            t.run(ctx, depth)
+    pad = {0: "", 1: "  ", 2: "    "}
+    expected = []
+    for frame, depth in enumerate((0, 0, 2, 1), start=1):
+        expected += [f"{pad[depth]}Counter (x=1.23e+03, y=-0.000123, mode=ready, n=3, frames={frame})",
+                     f"{pad[depth]}Counter (frames={frame})",
+                     f"{pad[depth]}Phased (phase=align, frames={frame})"]
+    assert ctx.trace == expected
+
+
 def memory_for(state: str, team: str = "blue", player: int = 4, pose=(0.0, 0.0, 0.0), ball=None,
                kicking: str = "blue", penalized: bool = False) -> Memory:
     m = Memory()

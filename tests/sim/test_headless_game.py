@@ -1,5 +1,6 @@
 """Headless games: the match's module graphs and team messages, deterministic per seed."""
 
+import gc
 import json
 import subprocess
 import sys
@@ -19,6 +20,16 @@ def test_same_seed_same_game_other_seed_other_game():
     a, b, c = play(GameSettings(seed=4, **SHORT)), play(GameSettings(seed=4, **SHORT)), play(GameSettings(seed=5, **SHORT))
     assert a["ball_trajectory_sha256"] == b["ball_trajectory_sha256"] and a["agents"] == b["agents"]
     assert a["ball_trajectory_sha256"] != c["ball_trajectory_sha256"]
+
+
+def test_the_collector_setting_changes_nothing_and_is_restored():
+    threshold, frozen = gc.get_threshold(), gc.get_freeze_count()
+    a = play(GameSettings(seed=2, **SHORT))
+    assert gc.get_threshold() == threshold and gc.get_freeze_count() == frozen
+    game = HeadlessGame(GameSettings(seed=2, **SHORT))
+    while not game.game_over:  # stepped by hand: the collector as it was
+        game.step()
+    assert game.ball_hash.hexdigest() == a["ball_trajectory_sha256"]
 
 
 def test_the_summary_has_the_match_keys_and_the_game_statistics():
