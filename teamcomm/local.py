@@ -21,9 +21,12 @@ class LocalTeamAir:
 
     def __init__(self) -> None:
         self._listeners: dict[str, list[TeamEndpoint]] = {}
+        self._inspections: dict[str, dict] = {}
 
     def join(self, endpoint: TeamEndpoint) -> None:
         self._listeners.setdefault(endpoint.subscription_key, []).append(endpoint)
+        # the same bytes reach every teammate: their header and body are inspected once
+        endpoint.inspections = self._inspections.setdefault(endpoint.subscription_key, {})
 
     def publish(self, subscription_key: str, key: str, data: bytes) -> None:
         for ep in self._listeners.get(subscription_key, ()):
@@ -46,9 +49,10 @@ class LocalTeamEndpoint(TeamEndpoint):
         players_per_team: int = 4,
         teammate_timeout_s: float = DEFAULT_TEAMMATE_TIMEOUT_S,
         prefix: str = "spl",
+        sender_fates: bool = True,
     ):
         super().__init__(match, team, player, radio, policy, teammates=teammates, players_per_team=players_per_team,
-                         teammate_timeout_s=teammate_timeout_s, prefix=prefix)
+                         teammate_timeout_s=teammate_timeout_s, prefix=prefix, sender_fates=sender_fates)
         self.air = air
         air.join(self)
 
