@@ -24,7 +24,7 @@ from agent.vision.module import VisionPerception
 from logs.live import LiveTap, live_topics
 from logs.recorder import Recorder, Shutdown, finishing, install_shutdown
 from spl import __version__
-from spl.bus import BusError, Endpoints, Keys, check_endpoint, check_match_id, open_session
+from spl.bus import BusError, Endpoints, Keys, MissingReport, check_endpoint, check_match_id, check_team_link_endpoint, open_session, open_team_link
 from spl.cliutil import ArgumentParser, InjectedFault, fail, non_negative_int, positive_float, prepare_out_dir
 from spl.intake import Rejections
 from spl.security import Credentials
@@ -72,6 +72,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--udp-port", type=int, default=GAMECONTROLLER_DATA_PORT, help="where the GameController's broadcasts arrive")
     p.add_argument("--udp-return-port", type=int, default=GAMECONTROLLER_RETURN_PORT, help="where the GameController hears robots")
     add_radio_arguments(p)
+    p.add_argument("--team-listen", default="", metavar="ENDPOINT",
+                   help="team messages over a team link of their own: this robot's UDP endpoint (e.g. udp/10.77.0.2:7461; spl match --hosts)")
+    p.add_argument("--team-connect", action="append", default=[], metavar="ENDPOINT", help="with --team-listen: a teammate's team-link endpoint (repeatable)")
     return p
 
 
@@ -152,6 +155,10 @@ def command(argv: list[str]) -> int:
         check_match_id(args.match_id)
         for e in args.connect + args.listen:
             check_endpoint(e)
+        for e in ([args.team_listen] if args.team_listen else []) + args.team_connect:
+            check_team_link_endpoint(e)
+        if args.team_connect and not args.team_listen:
+            raise ValueError("--team-connect needs --team-listen (this robot's own team-link endpoint)")
         check_port(args.udp_port, "--udp-port")
         check_port(args.udp_return_port, "--udp-return-port")
         if not 0 <= args.team_number <= 255:
@@ -195,6 +202,8 @@ def command(argv: list[str]) -> int:
     recorder = None
     agent_log = None
     session = None
+    team_session = None
+    report = None
     link = None
     status = "finished"
     runtime = None
@@ -243,10 +252,15 @@ def command(argv: list[str]) -> int:
             recorder.set_tap(LiveTap(session, args.match_id), live_topics(recorder.prefix, camera=args.live_camera))
         team = None
         if args.team_policy != "off":
-            team = TeamChannel(session, args.match_id, args.team, args.player, radio=radio, policy=make_policy(args.team_policy),
+            if args.team_listen:
+                team_session = open_team_link(args.team_listen, args.team_connect)
+            team = TeamChannel(team_session or session, args.match_id, args.team, args.player, radio=radio, policy=make_policy(args.team_policy),
                                teammates=teammates, rejections=rejections)
         link = SimulatorLink(session, Keys(args.match_id), identity, runtime.needs_truth or camera is not None, args.frame_timeout,
                              rejections=rejections)
+        mates_missing = (lambda: [f"teammate {p}" for p in team.teammates if p not in team.teammates_present()]) if team else (lambda: [])
+        report = MissingReport(f"spl agent {name}", session, lambda: ([] if link.server_seen else ["field-server"]) + mates_missing(),
+                               args.connect + ([f"team link {args.team_listen}"] if args.team_listen else []))
         if args.udp:
             try:
                 status_udp = StatusSender(args.udp_port, args.udp_return_port)
@@ -285,8 +299,15 @@ def command(argv: list[str]) -> int:
         if team is not None:
             team_summary = team.summary()
             team.close()
+        if report is not None:
+            report.close()
         if status_udp is not None:
             status_udp.close()
+        if team_session is not None:
+            try:
+                team_session.close()
+            except Exception:
+                pass
         if session is not None:
             try:
                 session.close()

@@ -98,6 +98,7 @@ def command(argv: list[str]) -> int:
         if args.live:
             recorder.set_tap(LiveTap(session, args.match_id), live_topics("/field", camera=False))
         server = FieldServer(session, config, field_log)
+        server.endpoints = args.listen + args.connect
         server.run()
     except (KeyboardInterrupt, Shutdown):
         status = "interrupted"

@@ -28,7 +28,7 @@ from field_server.body_model import camera_due
 from field_server.world import TICK_SECONDS, FieldWorld, WalkNoise
 from field_server.log_view import FieldLog
 from spl.cliutil import InjectedFault
-from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, Keys, Waker, agent_role, undeclare_all
+from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, Keys, MissingReport, Waker, agent_role, undeclare_all
 from spl.intake import Rejections
 from spl.messages import MotionCommand
 from spl.plausibility import check_game_state_step, check_motion_command, check_placement, check_team_sequence
@@ -99,6 +99,8 @@ class MatchStopped(RuntimeError):
 class FieldServer:
     def __init__(self, session: zenoh.Session, config: ServerConfig, recorder: FieldLog) -> None:
         self.session = session
+        self.endpoints: list[str] = []
+        """Where its session listens or connects (named when a participant is missing)."""
         self.config = config
         self.keys = Keys(config.match_id)
         self.recorder = recorder
@@ -205,11 +207,15 @@ class FieldServer:
 
     def wait_for_participants(self) -> None:
         roles = self.expected_roles()
-        with self.cv:
-            ok = self.cv.wait_for(lambda: all(r in self.alive for r in roles), self.config.start_timeout)
-            if not ok:
-                missing = [r for r in roles if r not in self.alive]
-                raise ParticipantMissing("never joined: " + ", ".join(missing))
+        report = MissingReport("spl field-server", self.session, lambda: [r for r in roles if r not in self.alive], self.endpoints)
+        try:
+            with self.cv:
+                ok = self.cv.wait_for(lambda: all(r in self.alive for r in roles), self.config.start_timeout)
+                if not ok:
+                    missing = [r for r in roles if r not in self.alive]
+                    raise ParticipantMissing("never joined: " + ", ".join(missing))
+        finally:
+            report.close()
         self.active = list(self.config.agents)
         if self.external is not None:
             print(f"spl field-server: every robot joined; waiting for GameController packets on UDP port {self.config.udp_port}",

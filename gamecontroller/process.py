@@ -36,7 +36,7 @@ from gamecontroller.state_machine import GameController, MatchRules
 from logs.recorder import Recorder, Shutdown, finishing, install_shutdown
 from spl import __version__
 from spl import gc_packet
-from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, undeclare_all, Endpoints, Keys, check_endpoint, check_match_id, open_session
+from spl.bus import FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, MissingReport, undeclare_all, Endpoints, Keys, check_endpoint, check_match_id, open_session
 from spl.cliutil import ArgumentParser, InjectedFault, fail, non_negative_float, positive_float, prepare_out_dir, write_json_atomic
 from spl.intake import Rejections
 from spl.penalties import load_referee_config
@@ -305,6 +305,7 @@ def command(argv: list[str]) -> int:
     recorder.attach("rules.json", "application/json", json.dumps(dataclasses.asdict(rules), indent=1).encode())
     node = None
     session = None
+    report = None
     udp = None
     status = "finished"
     error = ""
@@ -316,6 +317,8 @@ def command(argv: list[str]) -> int:
             write_json_atomic(os.path.join(out_dir, "bus.json"), {"endpoint": args.listen[0], "match_id": args.match_id})
         node = ControllerNode(session, Keys(args.match_id), gc, recorder, udp)
         node.raise_at_tick = args.raise_at_tick
+        if not args.wall_clock:
+            report = MissingReport("spl gamecontroller", session, lambda: [] if node.server_seen else ["field-server"], args.listen + args.connect)
         if args.wall_clock:
             node.run_wall_clock()
         else:
@@ -335,6 +338,8 @@ def command(argv: list[str]) -> int:
     finally:
         finishing()
         recorder.close()
+        if report is not None:
+            report.close()
         if node is not None:
             node.close()
         if session is not None:

@@ -206,6 +206,96 @@ def open_session(endpoints: Endpoints, lease_ms: int = 2000, credentials=None) -
         raise BusError(f"cannot open the Zenoh session ({why})") from None
 
 
+TEAM_LINK_RE = re.compile(r"^udp/(\d+\.\d+\.\d+\.\d+):(\d+)$")
+
+
+def check_team_link_endpoint(e: str) -> str:
+    """A team-link endpoint: UDP on a private or loopback IPv4 address (`udp/10.77.0.2:7461`)."""
+    import ipaddress
+
+    m = TEAM_LINK_RE.match(e)
+    if not m:
+        raise ValueError(f"bad team-link endpoint {e!r} (expected udp/ADDRESS:PORT, e.g. udp/10.77.0.2:7461)")
+    try:
+        addr = ipaddress.ip_address(m.group(1))
+    except ValueError:
+        raise ValueError(f"bad team-link endpoint {e!r}: {m.group(1)} is not an IPv4 address") from None
+    if not (addr.is_private or addr.is_loopback) or not 0 < int(m.group(2)) < 65536:
+        raise ValueError(f"team-link endpoint {e!r} must name a private address and a port 1..65535")
+    return e
+
+
+def open_team_link(listen: str, connect: list[str], lease_ms: int = 10000) -> zenoh.Session:
+    """The session of a robot's team link (`spl match --hosts` with network faults): a peer that
+    listens on UDP at its host's address and connects to each teammate's, nothing else. Team
+    messages then travel as one UDP datagram per message and teammate (express publishers), so a
+    network that drops or limits these datagrams loses or delays real messages; UDP does not resend.
+    Only private addresses (the namespaces of `spl hosts`): the link is not authenticated; the
+    team-message decoder still checks each sender against its key."""
+    for e in [listen, *connect]:
+        check_team_link_endpoint(e)
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("listen/endpoints", json.dumps([listen]))
+    conf.insert_json5("connect/endpoints", json.dumps(connect))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("scouting/gossip/enabled", "false")
+    conf.insert_json5("transport/shared_memory/enabled", "false")
+    conf.insert_json5("transport/link/tx/lease", str(lease_ms))
+    try:
+        return zenoh.open(conf)
+    except Exception as exc:  # zenoh raises a generic error type
+        raise BusError(f"cannot open the team link on {listen} ({exc})") from None
+
+
+def reachable(session: zenoh.Session) -> str:
+    """Whom the session reaches: 'the router' / 'N peers', or 'no router and no peer'."""
+    try:
+        routers = list(session.info.routers_zid())
+        peers = list(session.info.peers_zid())
+    except Exception:  # noqa: BLE001 - a closing session
+        return "unknown"
+    if routers:
+        return "the router"
+    return f"{len(peers)} peer(s)" if peers else "no router and no peer"
+
+
+class MissingReport:
+    """Says on stderr, every `every` s from `after` s on, what a process waits for and does not
+    see (`missing()` names it: `field-server`, `teammate 3`), with the endpoints it was given and
+    whether its session reaches anyone, until nothing is missing or `close()`. A process that
+    cannot reach the others says so within seconds instead of at its start timeout."""
+
+    def __init__(self, prog: str, session: zenoh.Session, missing, where: list[str], after: float = 5.0, every: float = 10.0) -> None:
+        import threading
+
+        self.prog, self.session, self.missing, self.where = prog, session, missing, where
+        self.after, self.every = after, every
+        self._stop = threading.Event()
+        self.reported: list[str] = []
+        self._thread = threading.Thread(target=self._run, name="missing-report", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        import sys
+        import time
+
+        t0 = time.monotonic()
+        wait = self.after
+        while not self._stop.wait(wait):
+            names = self.missing()
+            if not names:
+                return
+            line = (f"{self.prog}: after {time.monotonic() - t0:.0f} s still no {', '.join(names)} "
+                    f"(endpoints {', '.join(self.where) or 'none'}; this session reaches {reachable(self.session)})")
+            self.reported.append(line)
+            print(line, file=sys.stderr, flush=True)
+            wait = self.every
+
+    def close(self) -> None:
+        self._stop.set()
+
+
 def open_router(listen: list[str], users_file: str, acl: dict, router_password: str, lease_ms: int = 2000,
                 tls: dict | None = None) -> zenoh.Session:
     """The match's router: listens on `listen`, accepts only the users of `users_file` (one

@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "agent": ("agent.process", "Run one robot's agent process"),
     "params": ("tools.params", "Every module parameter: default, unit, effective value and source"),
     "replay": ("agent.interfaces.replay", "Run a recorded agent log back through the agent's logic"),
+    "hosts": ("tools.hosts", "Network hosts (namespaces on a private bridge) for a match across hosts: up, down, status (root)"),
     "router": ("tools.router", "Run the router of one secure match (processes on several machines)"),
     "log-info": ("logs.info", "Summarize an MCAP log: channels, counts, time range"),
     "referee-log": ("tools.referee_log", "The referee's decisions in a field.mcap: penalties with evidence, goals, outs"),

@@ -130,6 +130,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--secure", action="store_true",
                    help="secure mode: the launcher runs the match's router; every process authenticates with its own "
                         "generated password and may only use its own keys (access control, deny by default)")
+    p.add_argument("--hosts", default=None, metavar="default|PLAN.toml",
+                   help="play across network hosts of this machine (namespaces, root only; tools/hosts.py): 'default' puts the field "
+                        "server and game controller on host field, each team on its own host; implies --secure (TLS router)")
+    p.add_argument("--net-loss", type=non_negative_float, default=None, metavar="P",
+                   help="with --hosts and --mode realtime: team messages over UDP, nftables drops a fraction P of them from the kick-off")
+    p.add_argument("--net-rate", type=positive_float, default=None, metavar="KBIT",
+                   help="with --hosts and --mode realtime: team messages over UDP through a token bucket (tbf) of KBIT kbit/s per team host")
     p.add_argument("--restart-crashed", action="store_true",
                    help="restart an agent whose process dies during the match; it re-enters from the sideline")
     p.add_argument("--referee-config", default=DEFAULT_REFEREE_CONFIG, help="the automatic referee's rules (default config/referee.toml)")
@@ -151,8 +158,10 @@ def parser() -> argparse.ArgumentParser:
 
 
 class Launcher:
-    def __init__(self, args: argparse.Namespace) -> None:
+    def __init__(self, args: argparse.Namespace, hosts=None) -> None:
         self.args = args
+        self.hosts = hosts
+        """A `tools.hosts.MatchHosts` (`--hosts`): where each process runs and the router's endpoint; None on loopback."""
         self.match_id = args.match_id or f"m{args.seed}-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid() % 10000}"
         self.run_dir = run_folder(args.out, self.match_id)
         self._lock_fd: int | None = None
@@ -221,7 +230,8 @@ class Launcher:
         log = open(os.path.join(self.run_dir, f"{name}.log"), "w")
         # the child asks for SIGTERM when this launcher goes away (`spl.cliutil.die_with_parent`)
         env = dict(os.environ, PYTHONUNBUFFERED="1", SPL_LAUNCHER_PID=str(os.getpid()))
-        self.procs[name] = subprocess.Popen([sys.executable, "-m", "tools.cli", *argv], stdout=log, stderr=subprocess.STDOUT, env=env,
+        where = self.hosts.prefix(name) if self.hosts is not None else []
+        self.procs[name] = subprocess.Popen([*where, sys.executable, "-m", "tools.cli", *argv], stdout=log, stderr=subprocess.STDOUT, env=env,
                                             start_new_session=True, preexec_fn=(lambda: os.nice(nice)) if nice else None)
         log.close()
 
@@ -288,10 +298,14 @@ class Launcher:
 
     def run(self) -> dict:
         a = self.args
-        port = a.port or free_port()
-        if a.port and port_in_use("127.0.0.1", port):
-            raise BusError(f"port {port} is in use")
-        endpoint = f"tcp/127.0.0.1:{port}"
+        hosts = self.hosts
+        if hosts is not None:
+            endpoint = hosts.endpoint  # the router on the field server's host (TLS)
+        else:
+            port = a.port or free_port()
+            if a.port and port_in_use("127.0.0.1", port):
+                raise BusError(f"port {port} is in use")
+            endpoint = f"tcp/127.0.0.1:{port}"
         common = ["--match-id", self.match_id, "--out", self.run_dir]
         write_json_atomic(os.path.join(self.run_dir, "bus.json"), {"endpoint": endpoint, "match_id": self.match_id})
         raises = {spec.partition("@")[0]: spec.partition("@")[2] for spec in a.raise_in}
@@ -302,11 +316,12 @@ class Launcher:
         creds: dict[str, list[str]] = {}
         if a.secure:
             # the launcher's session is the match's router: every process is its authenticated client
-            paths = write_credentials(self.run_dir, ["field-server", "gamecontroller", *self.agents, REFEREE_USER])
+            paths = write_credentials(self.run_dir, ["field-server", "gamecontroller", *self.agents, REFEREE_USER],
+                                      root_ca=hosts.root_ca if hosts is not None else "")
             creds = {name: ["--credentials", path] for name, path in paths.items()}
             router_password = Credentials.load(paths[ROUTER_USER]).password
             session = open_router([endpoint], os.path.join(self.run_dir, SECURE_DIR, USERS_FILE), access_control(keys, self.agents, external_gc=a.external_gc),
-                                  router_password)
+                                  router_password, tls=hosts.router_tls if hosts is not None else None)
             self.session = session
             where = ["--connect", endpoint]
         else:
@@ -376,7 +391,7 @@ class Launcher:
                 argv += ["--team-config", os.path.abspath(team_config)]
             for spec in a.param:
                 argv += ["--param", spec]
-            argv += fault(name) + creds.get(name, [])
+            argv += fault(name) + creds.get(name, []) + (hosts.agent_argv(name) if hosts is not None else [])
             for spec in a.agent_param:
                 robot, _, item = spec.partition(":")
                 if robot == name:
@@ -405,6 +420,11 @@ class Launcher:
         fs = self.procs["field-server"]
         while fs.poll() is None:
             self._check_exits(started=True)
+            if hosts is not None and hosts.faults_pending and self.game_state is not None and str(getattr(self.game_state.state, "value", self.game_state.state)) == "playing":
+                t = self.status.sim_time if self.status else 0.0
+                where = hosts.apply_faults(t)
+                self.say(f"spl match {self.match_id}: team-link faults on from the kick-off (t={t:.1f}s) in {', '.join(where)}: "
+                         f"loss {a.net_loss or 0:g}" + (f", rate {a.net_rate:g} kbit/s" if a.net_rate else ""))
             now = time.monotonic()
             if now - last_line > 2.0 and self.status is not None:
                 last_line = now
@@ -565,6 +585,7 @@ class Launcher:
             "external_gc": bool(self.args.external_gc),
             "external_gc_packets": field.get("external_gc_packets"),
             "udp_packets_sent": int(gc.get("udp_packets_sent", 0)),
+            "hosts": self.hosts.summary() if self.hosts is not None else None,
         }
 
 
@@ -638,6 +659,14 @@ def command(argv: list[str]) -> int:
         check_udp_address(args.udp_address)
         check_port(args.udp_port, "--udp-port")
         check_port(args.udp_return_port, "--udp-return-port")
+        if args.net_loss is not None and args.net_loss > 1:
+            raise ValueError(f"--net-loss is a probability 0..1, got {args.net_loss:g}")
+        if (args.net_loss is not None or args.net_rate is not None) and not args.hosts:
+            raise ValueError("--net-loss/--net-rate act on the network between hosts: add --hosts default (or a plan)")
+        if (args.net_loss is not None or args.net_rate is not None) and args.mode != "realtime":
+            raise ValueError("--net-loss/--net-rate need --mode realtime: lockstep waits for every team message, and one the network lost never comes")
+        if args.hosts and (args.live is not None or args.udp or args.external_gc):
+            raise ValueError("--hosts does not go with --live, --udp or --external-gc (they listen on the launcher's loopback)")
         if args.external_gc and args.udp:
             raise ValueError("--external-gc follows another GameController: --udp (ours on UDP) does not go with it")
         if args.live is not None:
@@ -659,13 +688,32 @@ def command(argv: list[str]) -> int:
                 raise ValueError(f"bad --raise-in {spec!r} (expected PROCESS@TICK: field-server, gamecontroller or a robot taking part)")
     except ValueError as exc:
         return fail("spl match", str(exc))
-    launcher = Launcher(args)
+    hosts = None
+    if args.hosts:
+        from tools.hosts import MatchHosts, HostsError, load_plan, missing_requirement
+
+        why = missing_requirement(need_nft=args.net_loss is not None or args.net_rate is not None)
+        if why:
+            return fail("spl match", f"--hosts {why}")
+        try:
+            hosts = MatchHosts(load_plan(args.hosts), agents, args.net_loss, args.net_rate)
+        except ValueError as exc:
+            return fail("spl match", str(exc))
+        args.secure = True
+    launcher = Launcher(args, hosts)
     try:
         launcher.lock_run_folder()
     except RunFolderBusy as exc:
         return fail("spl match", str(exc))
     install_shutdown()
     try:
+        if hosts is not None:
+            try:
+                hosts.create(launcher.run_dir)
+            except HostsError as exc:
+                raise RuntimeError(f"cannot set up the hosts: {exc}") from None
+            launcher.say(f"spl match {launcher.match_id}: hosts {', '.join(f'{h.name} {h.address}' for h in hosts.plan.hosts)} "
+                         f"(namespaces {hosts.set_name}-*); router {hosts.endpoint}")
         summary = launcher.run()
     except (KeyboardInterrupt, Shutdown):
         finishing()
@@ -678,6 +726,9 @@ def command(argv: list[str]) -> int:
         return fail("spl match", str(exc), code=1)
     finally:
         launcher.release()
+        if hosts is not None:
+            finishing()
+            hosts.close()
     if args.json:
         print(json.dumps(summary))
     else:
