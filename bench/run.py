@@ -19,6 +19,7 @@ BENCHMARKS = {
     "sim": "bench.sim",
     "secure": "bench.secure",
     "soak": "bench.soak",
+    "netloss": "bench.netloss",
 }
 
 

@@ -529,15 +529,16 @@ class MatchHosts:
     def faults_pending(self) -> bool:
         return self.team_link and self.faults_applied_at is None
 
-    def apply_faults(self, sim_time: float) -> list[str]:
-        self.faults_applied_at = sim_time
+    def apply_faults(self) -> list[str]:
+        """Install the faults; the launcher then sets `faults_applied_at` (simulated time, an upper bound)."""
+        self.faults_applied_at = -1.0
         return apply_team_faults(self.plan, self.set_name, self.agents, self.net_loss or 0.0, self.net_rate)
 
     def summary(self) -> dict:
         out = {"plan": self.plan.as_dict(), "set": self.set_name, "router": self.endpoint, "team_link": "udp" if self.team_link else "router",
                "net_loss": self.net_loss, "net_rate_kbit": self.net_rate, "faults_from_sim_time": self.faults_applied_at}
         if self.faults_applied_at is not None:
-            try:
+            try:  # every team-link packet that reached a host: keep-alives and declarations too
                 out["nft"] = team_fault_counters(self.plan, self.set_name)
             except HostsError:
                 out["nft"] = {}

@@ -171,6 +171,8 @@ class Launcher:
         self.exit_reported: set[str] = set()
         self.alive: set[str] = set()
         self.status: MatchStatus | None = None
+        self.status_wall = 0.0
+        """When (monotonic) the last status arrived."""
         self.game_state: GameState | None = None
         self.lock = threading.Lock()
         self.messages: list[str] = []
@@ -253,6 +255,7 @@ class Launcher:
             return
         with self.lock:
             self.status = st
+            self.status_wall = time.monotonic()
 
     def _tail(self, name: str) -> str:
         try:
@@ -421,8 +424,10 @@ class Launcher:
         while fs.poll() is None:
             self._check_exits(started=True)
             if hosts is not None and hosts.faults_pending and self.game_state is not None and str(getattr(self.game_state.state, "value", self.game_state.state)) == "playing":
-                t = self.status.sim_time if self.status else 0.0
-                where = hosts.apply_faults(t)
+                where = hosts.apply_faults()
+                # realtime: simulated time runs with the wall clock since the last status (once per simulated second)
+                t = (self.status.sim_time + time.monotonic() - self.status_wall) if self.status else 0.0
+                hosts.faults_applied_at = round(t, 3)
                 self.say(f"spl match {self.match_id}: team-link faults on from the kick-off (t={t:.1f}s) in {', '.join(where)}: "
                          f"loss {a.net_loss or 0:g}" + (f", rate {a.net_rate:g} kbit/s" if a.net_rate else ""))
             now = time.monotonic()
