@@ -4,21 +4,22 @@ Plays the same match (seed, robots, options) twice across the namespaces of `spl
 default`, in realtime mode: once with the radio losing `--loss` of the team messages (the links
 themselves reliable, through the router), once with the team messages on their own UDP links and
 nftables dropping the same fraction of the packets (`--net-loss`). Prints, for each, from the
-receivers' logs (`tools.linkstats`, messages sent from the kick-off on): delivery ratio,
+receivers' logs (`teamcomm.linkstats`, messages sent from the kick-off on): delivery ratio,
 loss-burst lengths, latency p50/p99; the team's pose and ball errors (`tools.accuracy`, medians
-over the robots of each robot's median, playing time only); the score. Root only (namespaces,
-nftables); without them it says why and measures nothing.
+over the robots of each robot's median, playing time only, `spl accuracy`); the score. Root only
+(namespaces, nftables): otherwise each run reports `spl match`'s one-line refusal.
 """
 
 from __future__ import annotations
 
+import json
+import os
 import statistics
+import subprocess
+import sys
 
 from spl.cliutil import ArgumentParser, non_negative_float, non_negative_int, positive_float
-from tools.accuracy import _playing_intervals, agent_accuracy
-from tools.hosts import missing_requirement
-from tools.linkstats import link_statistics
-from tools.matches import MatchFailed, run_match
+from teamcomm.linkstats import link_statistics
 
 
 def _median(values: list[float]) -> float | None:
@@ -26,17 +27,28 @@ def _median(values: list[float]) -> float | None:
     return round(statistics.median(values), 1) if values else None
 
 
-def measure(result, after: float) -> dict:
-    agents = list(result.summary["agents"])
-    acc = [agent_accuracy(result.run_dir, a) for a in agents]
+def _spl(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "tools.cli", *argv], capture_output=True, text=True)
+
+
+def kick_off(run_dir: str) -> float:
+    """Simulated time of the first playing state (the game controller's summary)."""
+    with open(os.path.join(run_dir, "gamecontroller.summary.json")) as fh:
+        states = json.load(fh).get("states", [])
+    return next((t for t, state in states if state == "playing"), 0.0)
+
+
+def measure(summary: dict, run_dir: str, after: float) -> dict:
+    agents = list(summary["agents"])
+    acc = json.loads(_spl("accuracy", run_dir, "--json").stdout or "[]")
+    hosts = summary.get("hosts") or {}
     return {
-        "match_id": result.summary["match_id"], "run_dir": result.run_dir,
-        "score": result.summary["score"], "goals": len(result.summary["goals"]), "game_over": result.summary["game_over"],
-        "links": link_statistics(result.run_dir, agents, after=after),
+        "match_id": summary["match_id"], "run_dir": run_dir,
+        "score": summary["score"], "goals": len(summary["goals"]), "game_over": summary["game_over"],
+        "links": link_statistics(run_dir, agents, after=after), "from_sim_time": round(after, 3),
         "pose_error_mm_median": _median([a["pose_error_mm"].get("median") for a in acc]),
         "ball_error_mm_median": _median([a["ball_error_mm_while_seen"].get("median") for a in acc]),
-        "faults_from_sim_time": (result.summary.get("hosts") or {}).get("faults_from_sim_time"),
-        "nft_packets": (result.summary.get("hosts") or {}).get("nft"),
+        "nft_packets": hosts.get("nft"),
     }
 
 
@@ -50,22 +62,22 @@ def run(argv: list[str]) -> dict:
     p.add_argument("--world-model", default="simple")
     p.add_argument("--out", default="runs/bench-netloss")
     args = p.parse_args(argv)
-    why = missing_requirement(need_nft=True)
-    if why:
-        return {"skipped": f"spl bench netloss {why}"}
-    common = dict(seed=args.seed, hosts="default", mode="realtime", half_seconds=args.half_seconds, halves=1,
-                  ready_seconds=args.ready_seconds, perception=args.perception, world_model=args.world_model, out=args.out)
+    common = ["--seed", str(args.seed), "--hosts", "default", "--mode", "realtime", "--half-seconds", str(args.half_seconds), "--halves", "1",
+              "--ready-seconds", str(args.ready_seconds), "--perception", args.perception, "--world-model", args.world_model,
+              "--out", args.out, "--json"]
     out = {"seed": args.seed, "loss": args.loss, "half_seconds": args.half_seconds, "mode": "realtime", "hosts": "default",
            "perception": args.perception, "world_model": args.world_model}
-    for name, extra in (("radio", {"loss": args.loss}), ("network", {"net_loss": args.loss})):
+    for name, extra in (("radio", ["--loss", str(args.loss)]), ("network", ["--net-loss", str(args.loss)])):
+        r = _spl("match", *common, *extra)
         try:
-            result = run_match(**common, **extra)
-        except MatchFailed as exc:
-            out[name] = {"error": str(exc)}
+            summary = json.loads(r.stdout)
+        except ValueError:
+            lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+            out[name] = {"error": lines[-1] if lines else f"spl match exited with {r.returncode}"}
             continue
-        playing = _playing_intervals(result.run_dir) or [(0.0, 0.0)]
-        faults = (result.summary.get("hosts") or {}).get("faults_from_sim_time") or 0.0
-        out[name] = measure(result, after=max(playing[0][0], faults))
+        run_dir = os.path.dirname(summary["logs"]["field"])
+        faults = (summary.get("hosts") or {}).get("faults_from_sim_time") or 0.0
+        out[name] = measure(summary, run_dir, after=max(kick_off(run_dir), faults))
     return out
 
 

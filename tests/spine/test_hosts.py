@@ -13,7 +13,7 @@ import time
 import pytest
 
 from tools import hosts
-from tools.linkstats import link_statistics
+from teamcomm.linkstats import link_statistics
 from tools.matches import run_match
 
 NOT_HERE = hosts.missing_requirement()
@@ -94,10 +94,12 @@ def test_network_faults_need_hosts_and_realtime():
     assert r.returncode == 2 and ("cannot read the hosts plan nowhere.toml" in r.stderr or "needs root" in r.stderr)
 
 
-@pytest.mark.skipif(not NOT_HERE, reason="runs as root here: the refusal is for other users")
-def test_spl_hosts_refuses_without_root():
-    r = spl("hosts", "up")
-    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "needs root" in r.stderr
+def test_spl_hosts_refuses_without_root(monkeypatch, capsys):
+    monkeypatch.setattr(os, "geteuid", lambda: 1000)
+    for action in ("up", "down", "status"):
+        assert hosts.command([action]) == 2
+        err = capsys.readouterr().err
+        assert err == "spl hosts: error: needs root (it creates network namespaces)\n"
 
 
 def test_a_process_that_reaches_nobody_says_what_it_misses(tmp_path):
