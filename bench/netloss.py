@@ -22,6 +22,11 @@ from spl.cliutil import ArgumentParser, non_negative_float, non_negative_int, po
 from teamcomm.linkstats import link_statistics
 
 
+LOST_HEADING_DEG = 45.0
+"""A robot whose median heading error exceeds this has lost its pose (counted apart: in realtime
+under load a robot can, with the radio or the network alike)."""
+
+
 def _median(values: list[float]) -> float | None:
     values = [v for v in values if v is not None]
     return round(statistics.median(values), 1) if values else None
@@ -47,6 +52,7 @@ def measure(summary: dict, run_dir: str, after: float) -> dict:
         "score": summary["score"], "goals": len(summary["goals"]), "game_over": summary["game_over"],
         "links": link_statistics(run_dir, agents, after=after), "from_sim_time": round(after, 3),
         "pose_error_mm_median": _median([a["pose_error_mm"].get("median") for a in acc]),
+        "robots_lost": sorted(a["agent"] for a in acc if (a["heading_error_deg"].get("median") or 0.0) > LOST_HEADING_DEG),
         "ball_error_mm_median": _median([a["ball_error_mm_while_seen"].get("median") for a in acc]),
         "nft_packets": hosts.get("nft"),
     }

@@ -429,7 +429,8 @@ def apply_team_faults(plan: HostsPlan, set_name: str, agents: list[str], loss: f
 
 
 def team_fault_counters(plan: HostsPlan, set_name: str) -> dict[str, dict[str, int]]:
-    """Packets the nftables table dropped and passed, per namespace that has it."""
+    """Packets the nftables table dropped and passed on arrival, per namespace that has it, and
+    those the token buckets sent and dropped (`tbf_lo`, `tbf_eth0`) where there are some."""
     out = {}
     for h in plan.hosts:
         ns = namespace(set_name, h.name)
@@ -450,6 +451,14 @@ def team_fault_counters(plan: HostsPlan, set_name: str) -> dict[str, dict[str, i
             elif any("accept" in e for e in rule["expr"]):
                 passed += int(counter["packets"])
         out[h.name] = {"dropped": dropped, "passed": passed}
+        for dev in ("lo", "eth0"):
+            try:
+                qdiscs = json.loads(_run(["ip", "netns", "exec", ns, "tc", "-s", "-j", "qdisc", "show", "dev", dev], "tc") or "[]")
+            except (HostsError, ValueError):
+                continue
+            for q in qdiscs:
+                if q.get("kind") == "tbf":
+                    out[h.name][f"tbf_{dev}"] = {"packets": int(q.get("packets", 0)), "dropped": int(q.get("drops", 0))}
     return out
 
 

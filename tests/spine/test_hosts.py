@@ -177,12 +177,16 @@ def test_a_match_across_three_hosts_is_the_loopback_match(tmp_path):
 @needs_nft
 @pytest.mark.match
 def test_thirty_percent_network_drop_delivers_seventy_percent(tmp_path):
-    m = run_match(seed=6, hosts="default", mode="realtime", net_loss=0.3, out=str(tmp_path), **dict(SHORT, half_seconds=12))
+    # a token bucket far above the team's traffic: it shapes the team packets and loses none of them
+    m = run_match(seed=6, hosts="default", mode="realtime", net_loss=0.3, net_rate=2000, out=str(tmp_path), **dict(SHORT, half_seconds=12))
     assert_nothing_left(m.summary["hosts"]["set"], m.summary["match_id"])
     assert m.game_over
     h = m.summary["hosts"]
     assert h["team_link"] == "udp" and h["faults_from_sim_time"] > 0
     assert set(h["nft"]) == {"blue", "red"} and all(c["dropped"] > 0 for c in h["nft"].values())  # only the team hosts
+    # teammates share a host: their packets go through its loopback's bucket, none through eth0's (the router's link)
+    assert all(c["tbf_lo"]["packets"] > 0.9 * c["passed"] and c["tbf_lo"]["dropped"] == 0 and c["tbf_eth0"]["packets"] == 0
+               for c in h["nft"].values()), h["nft"]
     stats = link_statistics(m.run_dir, list(m.summary["agents"]), after=h["faults_from_sim_time"])
     assert stats["links"] == 24 and stats["messages"] > 800
     assert abs(stats["delivery_ratio"] - 0.7) <= 0.05, stats
