@@ -27,7 +27,7 @@ from spl import __version__
 from spl.bus import BusError, Endpoints, Keys, MissingReport, check_endpoint, check_match_id, check_team_link_endpoint, open_session, open_team_link
 from spl.cliutil import ArgumentParser, InjectedFault, fail, non_negative_int, positive_float, prepare_out_dir
 from spl.intake import Rejections
-from spl.security import Credentials
+from spl.security import Credentials, TeamLinkCredentials
 from teamcomm.budget import make_policy
 from teamcomm.channel import TeamChannel
 from teamcomm.netem import add_radio_arguments, radio_config_from_args
@@ -75,6 +75,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--team-listen", default="", metavar="ENDPOINT",
                    help="team messages over a team link of their own: this robot's UDP endpoint (e.g. udp/10.77.0.2:7461; spl match --hosts)")
     p.add_argument("--team-connect", action="append", default=[], metavar="ENDPOINT", help="with --team-listen: a teammate's team-link endpoint (repeatable)")
+    p.add_argument("--team-credentials", default="", metavar="FILE",
+                   help="with --team-listen: this robot's team-link user and password and its team's table (JSON)")
     return p
 
 
@@ -157,8 +159,9 @@ def command(argv: list[str]) -> int:
             check_endpoint(e)
         for e in ([args.team_listen] if args.team_listen else []) + args.team_connect:
             check_team_link_endpoint(e)
-        if args.team_connect and not args.team_listen:
-            raise ValueError("--team-connect needs --team-listen (this robot's own team-link endpoint)")
+        if (args.team_connect or args.team_credentials) and not args.team_listen:
+            raise ValueError("--team-connect and --team-credentials need --team-listen (this robot's own team-link endpoint)")
+        team_credentials = TeamLinkCredentials.load(args.team_credentials) if args.team_credentials else None
         check_port(args.udp_port, "--udp-port")
         check_port(args.udp_return_port, "--udp-return-port")
         if not 0 <= args.team_number <= 255:
@@ -253,7 +256,7 @@ def command(argv: list[str]) -> int:
         team = None
         if args.team_policy != "off":
             if args.team_listen:
-                team_session = open_team_link(args.team_listen, args.team_connect)
+                team_session = open_team_link(args.team_listen, args.team_connect, credentials=team_credentials)
             team = TeamChannel(team_session or session, args.match_id, args.team, args.player, radio=radio, policy=make_policy(args.team_policy),
                                teammates=teammates, rejections=rejections)
         link = SimulatorLink(session, Keys(args.match_id), identity, runtime.needs_truth or camera is not None, args.frame_timeout,

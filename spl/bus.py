@@ -225,13 +225,17 @@ def check_team_link_endpoint(e: str) -> str:
     return e
 
 
-def open_team_link(listen: str, connect: list[str], lease_ms: int = 10000) -> zenoh.Session:
+def open_team_link(listen: str, connect: list[str], lease_ms: int = 10000, credentials=None) -> zenoh.Session:
     """The session of a robot's team link (`spl match --hosts` with network faults): a peer that
     listens on UDP at its host's address and connects to each teammate's, nothing else. Team
     messages then travel as one UDP datagram per message and teammate (express publishers), so a
     network that drops or limits these datagrams loses or delays real messages; UDP does not resend.
-    Only private addresses (the namespaces of `spl hosts`): the link is not authenticated; the
-    team-message decoder still checks each sender against its key."""
+    Only private addresses (the namespaces of `spl hosts`). `credentials` (a
+    `spl.security.TeamLinkCredentials`): this robot's user and password, and its team's table; a
+    peer that connects without a password of the table is refused (Zenoh's user-password
+    authentication of the handshake). There is no access control on the link: a teammate could
+    publish under another's key; the team-message decoder checks each sender against its key and
+    the plausibility of what it says."""
     for e in [listen, *connect]:
         check_team_link_endpoint(e)
     conf = zenoh.Config()
@@ -242,6 +246,9 @@ def open_team_link(listen: str, connect: list[str], lease_ms: int = 10000) -> ze
     conf.insert_json5("scouting/gossip/enabled", "false")
     conf.insert_json5("transport/shared_memory/enabled", "false")
     conf.insert_json5("transport/link/tx/lease", str(lease_ms))
+    if credentials is not None:
+        conf.insert_json5("transport/auth/usrpwd", json.dumps({"user": credentials.user, "password": credentials.password,
+                                                               "dictionary_file": credentials.dictionary_file}))
     try:
         return zenoh.open(conf)
     except Exception as exc:  # zenoh raises a generic error type

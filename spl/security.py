@@ -108,6 +108,57 @@ def write_credentials(run_dir: str, processes: list[str], root_ca: str = "") -> 
     return paths
 
 
+TEAM_LINK_PREFIX = "teamlink-"
+
+
+@dataclass(frozen=True)
+class TeamLinkCredentials:
+    """A robot's user and password on its team's links (`spl match --hosts` with network faults),
+    and the team's table of them (`user:password` a line), against which it checks a teammate
+    that connects to it."""
+
+    user: str
+    password: str
+    dictionary_file: str
+
+    @classmethod
+    def load(cls, path: str) -> "TeamLinkCredentials":
+        try:
+            with open(path) as fh:
+                d = json.load(fh)
+            user, password, table = d["user"], d["password"], d["dictionary_file"]
+        except OSError as exc:
+            raise CredentialsError(f"cannot read the team-link credentials file {path}: {exc.strerror}") from None
+        except (ValueError, KeyError, TypeError):
+            raise CredentialsError(f"{path} is not a team-link credentials file (JSON with user, password, dictionary_file)") from None
+        if not all(isinstance(x, str) and x for x in (user, password, table)):
+            raise CredentialsError(f"{path} is not a team-link credentials file (JSON with user, password, dictionary_file)")
+        if not os.path.isfile(table):
+            raise CredentialsError(f"{path} names the team's table {table}, which is not there")
+        return cls(user, password, table)
+
+
+def write_team_link_credentials(run_dir: str, agents: list[str]) -> dict[str, str]:
+    """A password per robot for its team's links, apart from its router password, and one table
+    per team (`secure/teamlink-<team>.txt`): the path of each robot's file, by robot name. A robot
+    holds its team's table (it checks the teammates that connect to it), never the other team's,
+    and no router password but its own."""
+    folder = os.path.join(run_dir, SECURE_DIR)
+    os.makedirs(folder, mode=0o700, exist_ok=True)
+    paths = {}
+    for team in sorted({a.partition("-")[0] for a in agents}):
+        mates = [a for a in agents if a.startswith(team + "-")]
+        table_path = os.path.join(folder, f"{TEAM_LINK_PREFIX}{team}.txt")
+        rows = []
+        for a in mates:
+            user, password = user_of(a), secrets.token_urlsafe(24)
+            rows.append(f"{user}:{password}")
+            paths[a] = os.path.join(folder, f"{TEAM_LINK_PREFIX}{a}.json")
+            _write_private(paths[a], json.dumps({"user": user, "password": password, "dictionary_file": table_path}))
+        _write_private(table_path, "\n".join(rows) + "\n")
+    return paths
+
+
 def _rule(rule_id: str, messages: list[str], flows: list[str], keys: list[str]) -> dict:
     return {"id": rule_id, "messages": messages, "flows": flows, "permission": "allow", "key_exprs": keys}
 

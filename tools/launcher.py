@@ -42,7 +42,8 @@ from spl.bus import (FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, Endpoints
 from spl.cliutil import (ArgumentParser, check_writable_dir, fail, non_negative_float, non_negative_int, positive_float, run_folder,
                          write_json_atomic)
 from spl.intake import Rejections
-from spl.security import REFEREE_USER, ROUTER_USER, SECURE_DIR, USERS_FILE, Credentials, access_control, write_credentials
+from spl.security import (REFEREE_USER, ROUTER_USER, SECURE_DIR, USERS_FILE, Credentials, access_control, write_credentials,
+                          write_team_link_credentials)
 from spl.plausibility import check_frame_time, check_game_state
 from spl.protocol import MatchStatus
 from spl.records import RecordError, unpack
@@ -375,6 +376,7 @@ class Launcher:
             name, _, tick = spec.partition("@")
             crash[name] = tick
         radio = radio_argv(a)
+        team_link = write_team_link_credentials(self.run_dir, self.agents) if hosts is not None and hosts.team_link else {}
         for name in self.agents:
             team, player = name.split("-")
             mates = ",".join(n.split("-")[1] for n in self.agents if n.startswith(team + "-"))
@@ -395,6 +397,8 @@ class Launcher:
             for spec in a.param:
                 argv += ["--param", spec]
             argv += fault(name) + creds.get(name, []) + (hosts.agent_argv(name) if hosts is not None else [])
+            if name in team_link:
+                argv += ["--team-credentials", team_link[name]]
             for spec in a.agent_param:
                 robot, _, item = spec.partition(":")
                 if robot == name:

@@ -118,6 +118,37 @@ def test_a_process_that_reaches_nobody_says_what_it_misses(tmp_path):
         p.wait(timeout=30)
 
 
+def test_a_team_link_accepts_only_teammates_with_their_password(tmp_path):
+    """Zenoh's user-password handshake on the UDP team link: the team's table decides who may connect."""
+    from spl.bus import free_port, open_team_link
+    from spl.security import TeamLinkCredentials, write_team_link_credentials
+
+    paths = write_team_link_credentials(str(tmp_path), ["blue-1", "blue-2", "red-1"])
+    assert set(paths) == {"blue-1", "blue-2", "red-1"}
+    me = TeamLinkCredentials.load(paths["blue-1"])
+    assert "agent-red-1" not in open(me.dictionary_file).read()  # the other team's passwords are not in blue's table
+    listen = f"udp/127.0.0.1:{free_port()}"
+    receiver = open_team_link(listen, [], credentials=me)
+    got: list[str] = []
+    sub = receiver.declare_subscriber("t/*", lambda s: got.append(s.payload.to_bytes().decode()))
+    wrong = TeamLinkCredentials(me.user.replace("1", "2"), "not-the-password", me.dictionary_file)
+    try:
+        for who, cred in (("mate", TeamLinkCredentials.load(paths["blue-2"])), ("other-team", TeamLinkCredentials.load(paths["red-1"])),
+                          ("wrong-password", wrong), ("no-password", None)):
+            sender = open_team_link(f"udp/127.0.0.1:{free_port()}", [listen], credentials=cred)
+            pub = sender.declare_publisher(f"t/{who}", express=True)
+            time.sleep(1.0)
+            for _ in range(5):
+                pub.put(who.encode())
+                time.sleep(0.02)
+            time.sleep(0.3)
+            sender.close()
+    finally:
+        sub.undeclare()
+        receiver.close()
+    assert set(got) == {"mate"} and len(got) == 5
+
+
 # ---- hosts (root) --------------------------------------------------------------------------------
 
 @needs_hosts
@@ -183,6 +214,7 @@ def test_thirty_percent_network_drop_delivers_seventy_percent(tmp_path):
     assert m.game_over
     h = m.summary["hosts"]
     assert h["team_link"] == "udp" and h["faults_from_sim_time"] > 0
+    assert all(os.path.exists(os.path.join(m.run_dir, "secure", f"teamlink-{t}.txt")) for t in ("blue", "red"))  # authenticated links
     assert set(h["nft"]) == {"blue", "red"} and all(c["dropped"] > 0 for c in h["nft"].values())  # only the team hosts
     # teammates share a host: their packets go through its loopback's bucket, none through eth0's (the router's link)
     assert all(c["tbf_lo"]["packets"] > 0.9 * c["passed"] and c["tbf_lo"]["dropped"] == 0 and c["tbf_eth0"]["packets"] == 0
