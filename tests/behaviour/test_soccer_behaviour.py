@@ -104,8 +104,9 @@ def test_with_an_opponent_in_front_of_the_ball_it_neither_kicks_at_it_nor_dribbl
 
 def test_with_no_valid_kick_and_an_opponent_near_it_dribbles_along_a_free_line():
     # kicks blocked further on (opponents across the field ahead), the first 600 mm in front free
-    wall = [(2150.0, 300.0 * k) for k in range(-4, 5)]
-    m = memory(pose=(1000.0, -60.0, 0.0), ball=(1165.0, 0.0), opponents=wall + [(1350.0, 380.0)])
+    wall = [(2150.0, 250.0 * k) for k in range(-6, 7)]  # no path between two of them clears opponent_clearance
+    at_short_ends = [(1950.0, 425.0), (1950.0, -425.0)]  # where the short side kicks would stop
+    m = memory(pose=(1000.0, -60.0, 0.0), ball=(1165.0, 0.0), opponents=wall + at_short_ends + [(1350.0, 380.0)])
     req, trace = run(m)
     assert all(not k.valid for k in trace.kicks)
     assert trace.kick_choice == "dribble" and not req.kick and req.walk_vx > 0.0
