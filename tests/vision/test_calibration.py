@@ -68,6 +68,30 @@ def test_auto_labels_agree_with_the_rendered_truth(renderer, theta):
         assert ((regions == lab) & (labels == lab)).sum() > 0.5 * (labels == lab).sum(), lab
 
 
+@pytest.mark.parametrize("camera, distance, side, turn, pitch", [
+    ("top", 250.0, 0.0, 0.0, 0.4), ("top", 300.0, 120.0, 1.0, 0.3), ("top", 350.0, -150.0, 2.5, 0.2),
+    ("top", 450.0, 0.0, 0.5, 0.4), ("top", 600.0, 200.0, 2.0, 0.0), ("bottom", 300.0, 120.0, 1.0, 0.3),
+    ("bottom", 600.0, 200.0, 2.0, 0.0)])
+def test_auto_labels_of_a_robot_close_by_seen_from_above_give_band_samples_only_on_the_band(renderer, camera, distance,
+                                                                                             side, turn, pitch):
+    # a teammate pressing against the viewer: the camera looks down onto its torso, which hides the
+    # band's top and is wider than the labelled torso core
+    mate = SceneRobot("red", 2, distance, side, turn)
+    scene = Scene(ball_x=-2000.0, ball_y=-1500.0, robots=[SceneRobot("red", 1, 0.0, 0.0, 0.0, 0.0, pitch), mate], viewer=0)
+    _, labels = renderer.render(scene, camera, None, labels=True)
+    regions = auto_label(scene.camera(camera), FieldObjects(robots=[KnownRobot("red", mate.x, mate.y, mate.theta)]))
+    lut = region_class_lut()
+    mine, truth = lut[erode_regions(regions, 2)], lut[labels]
+    for c in (Colour.PINK, Colour.WHITE):
+        ours = mine == c
+        if ours.any():
+            assert (truth[ours] == c).mean() > 0.99, (c, int(ours.sum()), float((truth[ours] == c).mean()))
+    # the band's sides still give samples where they show (a 2 px erosion takes much of a thin band)
+    shown = (labels == Label.BAND_RED).sum()
+    if shown > 1000:
+        assert (mine == Colour.PINK).sum() > 0.15 * shown, float((mine == Colour.PINK).sum() / shown)
+
+
 def test_a_table_from_a_handful_of_auto_labelled_dark_frames_meets_the_targets_on_held_out_frames():
     table, fitter = calibrate("dark", n_frames=8, seed=2011)
     assert set(fitter.samples) >= {"green", "white", "orange", "yellow", "blue", "pink", "robot_blue"}

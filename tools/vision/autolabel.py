@@ -132,15 +132,16 @@ def _sphere(c, d, centre: np.ndarray, r: float) -> np.ndarray:
     return np.where((disc >= 0) & (t > 0), t, np.inf)
 
 
-def _box(c_local: np.ndarray, d_local: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """First hit of an axis-aligned box [lo, hi] by rays in its own frame (slab test; inf: none)."""
+def _box(c_local: np.ndarray, d_local: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """First hit of an axis-aligned box [lo, hi] by rays in its own frame (slab test; inf: none),
+    and the axis (0, 1, 2) of the face each ray enters through (2: the top or the bottom)."""
     d = np.where(np.abs(d_local) < 1e-12, 1e-12, d_local)
     t0 = (lo - c_local) / d
     t1 = (hi - c_local) / d
     near, far = np.minimum(t0, t1), np.maximum(t0, t1)
-    t_near = np.maximum(np.maximum(near[..., 0], near[..., 1]), near[..., 2])
-    t_far = np.minimum(np.minimum(far[..., 0], far[..., 1]), far[..., 2])
-    return np.where((t_near <= t_far) & (t_near > 0), t_near, np.inf)
+    t_near = near.max(axis=-1)
+    t_far = far.min(axis=-1)
+    return np.where((t_near <= t_far) & (t_near > 0), t_near, np.inf), near.argmax(axis=-1)
 
 
 def _strip_distance(px, py, x1: float, y1: float, x2: float, y2: float, half: float, extend: float) -> np.ndarray:
@@ -261,7 +262,14 @@ def _robots(rays: _Rays, robots: list[KnownRobot]) -> None:
         d_local = rays.d[win] @ rot
         for lo, hi, part in robot_cores(rb.torso_height):
             label = {"band": band.get(rb.team, Label.BAND_BLUE), "body": Label.ROBOT_BODY, "ignore": IGNORE}[part]
-            rays.put(win, _box(c_local, d_local, lo, hi), label, owner=i)
+            t_hit, face = _box(c_local, d_local, lo, hi)
+            if part == "band":
+                # the band shows on its sides only: seen from above (a robot close by), the torso
+                # covers its top, and the torso's sides are wider than the core box above it
+                rays.put(win, np.where(face == 2, np.inf, t_hit), label, owner=i)
+                rays.put(win, np.where(face == 2, t_hit, np.inf), IGNORE, owner=i)
+            else:
+                rays.put(win, t_hit, label, owner=i)
     for i, win, x, y, radius, z_top in envelopes:
         # the envelope's own surface, or the ground inside it when looking from above
         t_env = _cylinder_z(rays.c, rays.d[win], x, y, radius, 0.0, z_top)
