@@ -164,8 +164,12 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
             axis = np.polyfit(g["v"][low], g["u"][low], 1) if np.ptp(g["v"][low]) > 0 else g["fit"]
             on_axis = np.abs(g["u"] - np.polyval(axis, g["v"])) <= max(g["width"], 4.0)
             if on_axis.sum() >= 2:
+                # the post goes on where a crossbar joins it (its rows widened, dropped here or
+                # taken by the bar's segment): its top is where its colour ends up its axis, the
+                # bar's top edge there, the goal's top
+                top = _axis_top(grid, COLOUR_FAMILY[int(g["colour"])], axis, float(g["v"][on_axis].min()), row_step, col_step)
                 g["u"], g["v"], g["u0"], g["u1"] = g["u"][on_axis], g["v"][on_axis], g["u0"][on_axis], g["u1"][on_axis]
-                g["top"] = float(g["v"].min()) - row_step / 2
+                g["top"] = top - row_step / 2
                 g["bottom"] = float(g["v"].max()) + row_step / 2
         span = g["bottom"] - g["top"]
         w = g["width"]
@@ -279,6 +283,26 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
             if posts[k].side == "unknown" and bar_sides[k] in ("left", "right"):
                 posts[k].side = bar_sides[k]
     return posts, whole, segs
+
+
+def _axis_top(grid: np.ndarray, colours: tuple[int, ...], axis: np.ndarray, top: float, row_step: int,
+              col_step: int) -> float:
+    """The row where the post's colour ends going up its axis from `top` in the colour grid (one
+    sample of another colour is skipped): a post goes on where a crossbar joins it, whichever
+    segment took those rows."""
+    row = int(top // row_step)
+    gap = 0
+    best = row
+    while row > 0 and gap <= 1:
+        row -= 1
+        col = int(round(np.polyval(axis, row * row_step) / col_step))
+        if not 0 <= col < grid.shape[1]:
+            break
+        if grid[row, col] in colours:
+            best, gap = row, 0
+        else:
+            gap += 1
+    return float(best * row_step)
 
 
 def _crossbar_side(top_u: float, top_v: float, width: float, horizontal_blobs: Blobs,

@@ -135,6 +135,21 @@ def test_overlapping_near_and_far_posts_are_kept_apart(renderer, pipeline, x):
         assert min(math.hypot(p.rel_x - tx, p.rel_y - ty) for p in yellow) < 0.08 * d
 
 
+@pytest.mark.parametrize("x, y, theta", [(2499.0, 1474.0, -1.38), (2512.0, 1410.0, -1.37), (2526.0, 1344.0, -1.37)])
+def test_a_near_post_joined_by_its_crossbar_at_the_image_top_is_not_ranged_from_the_join(renderer, pipeline, x, y, theta):
+    # a keeper walking back to its goal: the near post leaves the image at the bottom and, at the
+    # top, runs into the crossbar's rows (another segment); its top is not in view
+    scene = Scene(ball_x=0.0, ball_y=0.0, robots=[SceneRobot("red", 1, x, y, theta, 0.25, 0.11)], viewer=0)
+    res, _ = _see(renderer, pipeline, scene)
+    yellow = [p for p in res.posts if p.colour == "yellow"]
+    assert len(yellow) == 2
+    truth = [_rel(scene, post.x, post.y) for post in renderer.field.posts_of("yellow")]
+    for p in yellow:
+        tx, ty = min(truth, key=lambda t: abs(math.remainder(math.atan2(t[1], t[0]) - math.atan2(p.rel_y, p.rel_x), 2 * math.pi)))
+        d = math.hypot(tx, ty)
+        assert abs(math.hypot(p.rel_x, p.rel_y) - d) < 0.15 * d, (p.method, math.hypot(p.rel_x, p.rel_y), d)
+
+
 @pytest.mark.parametrize("distance, pitch, light", [(500.0, 0.4, (1.0, 0.0, 0.0)), (700.0, 0.35, (1.0, 0.0, 0.0)),
                                                    (1000.0, 0.3, (1.0, 0.0, 0.0)), (500.0, 0.4, (0.0, 1.0, 0.3))])
 def test_a_ball_highlight_classed_yellow_is_ball_not_a_post(renderer, table, distance, pitch, light):
