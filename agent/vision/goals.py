@@ -52,6 +52,9 @@ class GoalParams:
     height_ratio_min: float = quantity(0.6, "", "lowest accepted post top above the ground / goal height (base and top seen)")
     height_ratio_max: float = quantity(1.35, "", "highest accepted post top above the ground / goal height (base and top seen)")
     max_distance: float = quantity(9000.0, "mm", "no post of the field is farther from a robot on its carpet (a farther one is noise)")
+    top_row_error_px: float = quantity(2.0, "px", "row error of a post's top (scan rows, blur) in its range's sigma")
+    top_height_error_bar: float = quantity(25.0, "mm", "height error of a post's top with the crossbar seen beside it")
+    min_top_height: float = quantity(100.0, "mm", "least height of a post's top above the camera in a range's sigma")
     overlap_rows: int = integer(3, "rows", "rows a second post must stick out of a post region over to be split off")
     segment: PostSegmentParams = nested(PostSegmentParams, "Algorithm 1 over the posts' runs")
 
@@ -252,8 +255,16 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
         if n > 1e-6 and method != "width":
             rel = rel + d_vec / n * p.post_radius
         dist = float(np.hypot(*rel))
-        sigma = {"base": 0.04 * dist + dist * dist / max(camera.position[2], 100.0) / f,
-                 "top": 0.06 * dist + 30.0, "width": (0.4 if partly else 0.2) * dist + 50.0}[method]
+        if method == "top":
+            # the top is a little above the camera: a row off, or a top at the crossbar's lower
+            # edge taken for the goal's top (a bar the table did not class, a blurred one), moves
+            # the range in proportion to the distance over that height
+            above = max(top_height - camera.position[2], p.min_top_height)
+            height_error = (p.top_height_error_bar if bar_side != "none" else 2.0 * p.post_radius)
+            sigma = 0.02 * dist + 30.0 + dist * (dist * p.top_row_error_px / f + height_error) / above
+        else:
+            sigma = {"base": 0.04 * dist + dist * dist / max(camera.position[2], 100.0) / f,
+                     "width": (0.4 if partly else 0.2) * dist + 50.0}[method]
         posts.append(PostDetection(
             colour=GOAL_COLOURS[Colour(g["colour"])], side="unknown", image_x=base_u, image_y=base_v,
             top_y=g["top"], width_px=w, rel_x=float(rel[0]), rel_y=float(rel[1]),

@@ -150,6 +150,27 @@ def test_a_near_post_joined_by_its_crossbar_at_the_image_top_is_not_ranged_from_
         assert abs(math.hypot(p.rel_x, p.rel_y) - d) < 0.15 * d, (p.method, math.hypot(p.rel_x, p.rel_y), d)
 
 
+def test_a_far_post_ranged_from_its_top_has_a_sigma_that_covers_a_top_taken_at_the_crossbar(renderer, pipeline):
+    # a keeper's frame of a match: the far goal behind robots (no base in view), its crossbar not
+    # classed blue in the blur of a nodding head; the posts' blue ends between the bar's lower edge and the goal's top
+    from spl.camera import CameraCalibration
+
+    calibration = CameraCalibration(-0.00669, 0.00957, 0.00371)
+    robots = [SceneRobot("red", 1, 2600.0, 300.0, -3.05, 0.013, 0.0), SceneRobot("blue", 2, -1501.0, 670.0, 0.002, -0.157, 0.126),
+              SceneRobot("blue", 4, 1274.0, 130.0, 0.085, 0.223, 0.445), SceneRobot("red", 2, 1790.0, 225.0, 2.194, 0.904, 0.279)]
+    scene = Scene(ball_x=1469.0, ball_y=192.0, robots=robots, viewer=0, calibration=calibration, head_yaw_rate=0.03, head_pitch_rate=3.0,
+                  lighting=Lighting(brightness=1.024, cast=(0.922, 1.060, 1.035)))
+    yuyv, _ = renderer.render(scene, "top", np.random.default_rng(0))
+    v = robots[0]
+    res = pipeline.process(yuyv, camera_in_ground(v.head_yaw, v.head_pitch, "top", None, calibration=calibration))
+    from_top = [p for p in res.posts if p.colour == "blue" and p.method == "top"]
+    assert from_top, res.posts
+    truth = [_rel(scene, post.x, post.y) for post in renderer.field.posts_of("blue")]
+    for p in from_top:
+        tx, ty = min(truth, key=lambda t: abs(math.remainder(math.atan2(t[1], t[0]) - math.atan2(p.rel_y, p.rel_x), 2 * math.pi)))
+        assert abs(math.hypot(p.rel_x, p.rel_y) - math.hypot(tx, ty)) < 2.0 * p.distance_sigma, (p, math.hypot(tx, ty))
+
+
 @pytest.mark.parametrize("distance, pitch, light", [(500.0, 0.4, (1.0, 0.0, 0.0)), (700.0, 0.35, (1.0, 0.0, 0.0)),
                                                    (1000.0, 0.3, (1.0, 0.0, 0.0)), (500.0, 0.4, (0.0, 1.0, 0.3))])
 def test_a_ball_highlight_classed_yellow_is_ball_not_a_post(renderer, table, distance, pitch, light):
