@@ -61,6 +61,9 @@ class LocalizationParams:
     circle_line_margin: float = quantity(250.0, "mm", "a line with both ends this close to the seen centre circle is not used (arcs)")
     contact_distance: float = quantity(400.0, "mm", "odometry is unreliable while another robot (seen, or a teammate by its message) is this close")
     contact_message_age: float = quantity(1.0, "s", "teammates' messages younger than this count for the contact test")
+    robot_memory: float = quantity(1.5, "s", "a robot seen this recently still clears lines and intersections near where it was (its band may have left the image while its legs show)")
+    robot_memory_interval: float = quantity(0.25, "s", "a seen robot is remembered on the field once per this interval")
+    teammate_clearance_age: float = quantity(1.0, "s", "teammates' messages younger than this clear lines and intersections near their poses")
     filter: FilterParams = nested(FilterParams, "the multi-model filter")
 
 
@@ -86,6 +89,7 @@ class MultiModelLocalization(Module):
         self._pending_kick: float | None = None
         self._kick_request = (0.0, 0.0)
         self._ball_seen_time = -1e9
+        self._remembered_robots: list[tuple[float, float, float]] = []  # (time, field x, field y)
         self._shared_ball_time = -1e9
 
     # ------------------------------------------------------------------------ beliefs ---
@@ -243,7 +247,7 @@ class MultiModelLocalization(Module):
         feats = self.memory.get(FieldFeaturePercept)
         if feats.centre_circle_seen:
             f.observe_centre_circle(feats.centre_circle_x, feats.centre_circle_y, feats.centre_circle_sigma)
-        robots = [(r.rel_x, r.rel_y) for r in self.memory.get(RobotPercept).robots]
+        robots = self._robots_around(now)
         ri = self.params.robot_intersection_clearance
         inters = [i for i in feats.intersections if not any(math.hypot(i.rel_x - x, i.rel_y - y) < ri for x, y in robots)]
         inters = sorted(inters, key=lambda i: i.distance if i.distance > 0 else math.hypot(i.rel_x, i.rel_y))
@@ -256,6 +260,27 @@ class MultiModelLocalization(Module):
         lines = sorted(lines, key=lambda ln: -math.hypot(ln.x2 - ln.x1, ln.y2 - ln.y1))
         for ln in lines[: self.params.max_lines_per_frame]:
             f.observe_line(ln.x1, ln.y1, ln.x2, ln.y2, ln.sigma)
+
+    def _robots_around(self, now: float) -> list[tuple[float, float]]:
+        """Robot-relative places of robots whose white bodies can give false lines: the robots seen
+        now, those seen within `robot_memory` (a robot close by may show only its legs once its band
+        leaves the image) and the teammates by their messages."""
+        seen = [(r.rel_x, r.rel_y) for r in self.memory.get(RobotPercept).robots]
+        b = self.filter.best()
+        if b < 0:
+            return seen
+        x, y, th = (float(self.filter.means[b, k]) for k in (X, Y, THETA))
+        c, s = math.cos(th), math.sin(th)
+        p = self.params
+        kept = [e for e in self._remembered_robots if now - e[0] <= p.robot_memory]
+        if seen and (not kept or now - kept[-1][0] >= p.robot_memory_interval - 1e-9):
+            kept.extend((now, x + c * rx - s * ry, y + s * rx + c * ry) for rx, ry in seen)
+        self._remembered_robots = kept
+        ident = self.memory.get(RobotIdentity)
+        places = [(fx, fy) for t, fx, fy in kept if t < now]
+        places += [(m.x, m.y) for m in self.memory.get(TeamMessagesIn).latest
+                   if m.player != ident.player and not m.penalized and now - m.sent_time <= p.teammate_clearance_age]
+        return seen + [(c * (fx - x) + s * (fy - y), -s * (fx - x) + c * (fy - y)) for fx, fy in places]
 
     def _in_contact(self, ident: RobotIdentity, now: float) -> bool:
         """Another robot within `contact_distance`: a teammate by its last message, or any seen robot."""

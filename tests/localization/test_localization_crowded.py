@@ -26,6 +26,7 @@ from agent.memory.blocks import (
     SeenRobot,
     SensorReadings,
     TeamInfo,
+    TeamMessageIn,
     TeamMessagesIn,
 )
 
@@ -184,9 +185,57 @@ def test_lines_on_a_seen_robot_are_not_used():
         m.set(FrameInfo(sim_time=i / 30.0, camera_frame=True))
         mod.update()
     assert abs(mod.filter.means[mod.filter.best(), 0] - x_before) < 5.0
-    # the same line with no robot there is used
+    # the same line with no robot there (no longer remembered either) is used
     m.set(RobotPercept())
     for i in range(6, 11):
-        m.set(FrameInfo(sim_time=i / 30.0, camera_frame=True))
+        m.set(FrameInfo(sim_time=mod.params.robot_memory + i / 30.0, camera_frame=True))
         mod.update()
     assert mod.filter.means[mod.filter.best(), 0] - x_before > 50.0
+
+
+# a keeper stepping out of its goal with the ball ahead and a teammate 1 m in front: the bottom
+# camera shows only the teammate's foot and leg, whose white edges (projected onto the ground,
+# they run away from the camera) the vision reports as lines; with the robot not detected they
+# matched the goal area's side line and shifted the keeper ~0.9 m sideways (a recorded match)
+TEAMMATE_LEGS = [FieldLinePercept(x1=1009.0, y1=197.0, x2=1784.0, y2=299.0, sigma=60.0),
+                 FieldLinePercept(x1=1030.0, y1=260.0, x2=1640.0, y2=420.0, sigma=60.0),
+                 FieldLinePercept(x1=990.0, y1=150.0, x2=1450.0, y2=205.0, sigma=60.0)]
+KEEPER_OUT = (2592.0, -3.0, math.pi)
+
+
+def keeper_with_teammate_legs(params=None, seen_frames=10, frames=60, message=False):
+    m, mod = module_at(KEEPER_OUT)
+    if params:
+        for k, v in params.items():
+            setattr(mod.params, k, v)
+    m.set(RobotIdentity(team="blue", player=1))
+    mod.filter.reset([(KEEPER_OUT, (150.0, 150.0, 0.1), 1.0, "test")], ball=(2020.0, 0.0), ball_sigma=300.0)
+    if message:
+        m.set(TeamMessagesIn(latest=[TeamMessageIn(player=2, sent_time=0.0, x=1574.0, y=-235.0)]))
+    for i in range(1, frames + 1):
+        t = i / 30.0
+        m.set(FrameInfo(sim_time=t, camera_frame=True))
+        if message:
+            m.set(TeamMessagesIn(latest=[TeamMessageIn(player=2, sent_time=t - 0.1, x=1574.0, y=-235.0)]))
+        if i <= seen_frames:
+            m.set(RobotPercept(robots=[SeenRobot(team="blue", rel_x=1018.0, rel_y=232.0, distance=1044.0)]))
+            m.set(FieldFeaturePercept())
+        else:
+            m.set(RobotPercept())
+            m.set(FieldFeaturePercept(lines=TEAMMATE_LEGS))
+        mod.update()
+    b = mod.filter.best()
+    return math.hypot(mod.filter.means[b, 0] - KEEPER_OUT[0], mod.filter.means[b, 1] - KEEPER_OUT[1])
+
+
+def test_lines_on_the_legs_of_a_robot_seen_a_moment_ago_are_not_used():
+    assert keeper_with_teammate_legs() < 20.0
+
+
+def test_lines_on_the_legs_of_a_teammate_never_seen_are_not_used_by_its_message():
+    assert keeper_with_teammate_legs(seen_frames=0, message=True) < 20.0
+
+
+def test_without_the_remembered_robot_the_legs_drag_the_keeper():
+    # the reproduction is faithful: forgetting the robot at once, the leg lines move the pose
+    assert keeper_with_teammate_legs({"robot_memory": 0.0}) > 100.0
