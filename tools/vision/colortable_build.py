@@ -185,7 +185,7 @@ def image_frames(folder: str, margin: int) -> tuple[list[LabelledFrame], list[st
 
 # ---------------------------------------------------------------------------- a robot's log ---
 MAX_HEAD_RATE = 1.5
-"""rad/s: frames taken while the head turns faster are blurred and left out."""
+"""rad/s: frames taken while the head turns or nods faster are blurred and left out."""
 MAX_POSE_SIGMA = (60.0, math.radians(2.0))
 """(mm, rad): without the truth, frames whose own pose estimate is less certain are left out."""
 
@@ -223,6 +223,7 @@ def log_frames(path: str, truth_path: str | None, margin: int, max_frames: int |
             truth = {round(t, 3): f.truth for t, f in read_records(truth_path, "truth")}
         except LogError as exc:
             raise InputError(str(exc)) from None
+    truth_times = sorted(truth)
     counts = {"images": len(images), "used": 0, "no_camera_matrix": 0, "head_turning": 0, "fallen": 0,
               "pose_uncertain": 0, "pose_from": "truth" if truth else "own estimate"}
     if max_frames is not None and len(images) > max_frames:
@@ -240,7 +241,7 @@ def log_frames(path: str, truth_path: str | None, margin: int, max_frames: int |
             # the matrix changed at this frame: the head's rate since the one logged before
             prev_t = matrices.times[k - 1]
             prev = matrices.values[k - 1]
-            rate = abs(m.head_yaw - prev.head_yaw) / max(t - prev_t, 1e-3)
+            rate = math.hypot(m.head_yaw - prev.head_yaw, m.head_pitch - prev.head_pitch) / max(t - prev_t, 1e-3)
             if rate > MAX_HEAD_RATE:
                 counts["head_turning"] += 1
                 continue
@@ -255,6 +256,16 @@ def log_frames(path: str, truth_path: str | None, margin: int, max_frames: int |
             if me is None or me.fallen or not me.active:
                 counts["fallen"] += 1
                 continue
+            # the head's rate at this frame from the truth's frame before (the camera matrices are
+            # logged on sampled frames only): a nodding or turning head blurs the image
+            j = bisect.bisect_left(truth_times, key) - 1
+            before = truth[truth_times[j]] if j >= 0 else None
+            was = next((r for r in before.robots if r.team == team and r.player == player), None) if before else None
+            if was is not None and key > truth_times[j]:
+                rate = math.hypot(me.head_yaw - was.head_yaw, me.head_pitch - was.head_pitch) / (key - truth_times[j])
+                if rate > MAX_HEAD_RATE:
+                    counts["head_turning"] += 1
+                    continue
             others = [KnownRobot(r.team, r.x, r.y, r.theta, r.fallen) for r in gt.robots
                       if r.active and not (r.team == team and r.player == player)]
             objects = FieldObjects(ball=(gt.ball_x, gt.ball_y), robots=others)
