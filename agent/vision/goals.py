@@ -52,6 +52,9 @@ class GoalParams:
     height_ratio_min: float = quantity(0.6, "", "lowest accepted post top above the ground / goal height (base and top seen)")
     height_ratio_max: float = quantity(1.35, "", "highest accepted post top above the ground / goal height (base and top seen)")
     max_distance: float = quantity(9000.0, "mm", "no post of the field is farther from a robot on its carpet (a farther one is noise)")
+    top_row_error_px: float = quantity(2.0, "px", "row error of a post's top (scan rows, blur) in its range's sigma")
+    top_height_error_bar: float = quantity(25.0, "mm", "height error of a post's top with the crossbar seen beside it")
+    min_top_height: float = quantity(100.0, "mm", "least height of a post's top above the camera in a range's sigma")
     overlap_rows: int = integer(3, "rows", "rows a second post must stick out of a post region over to be split off")
     segment: PostSegmentParams = nested(PostSegmentParams, "Algorithm 1 over the posts' runs")
 
@@ -164,8 +167,12 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
             axis = np.polyfit(g["v"][low], g["u"][low], 1) if np.ptp(g["v"][low]) > 0 else g["fit"]
             on_axis = np.abs(g["u"] - np.polyval(axis, g["v"])) <= max(g["width"], 4.0)
             if on_axis.sum() >= 2:
+                # the post goes on where a crossbar joins it (its rows widened, dropped here or
+                # taken by the bar's segment): its top is where its colour ends up its axis, the
+                # bar's top edge there, the goal's top
+                top = _axis_top(grid, COLOUR_FAMILY[int(g["colour"])], axis, float(g["v"][on_axis].min()), row_step, col_step)
                 g["u"], g["v"], g["u0"], g["u1"] = g["u"][on_axis], g["v"][on_axis], g["u0"][on_axis], g["u1"][on_axis]
-                g["top"] = float(g["v"].min()) - row_step / 2
+                g["top"] = top - row_step / 2
                 g["bottom"] = float(g["v"].max()) + row_step / 2
         span = g["bottom"] - g["top"]
         w = g["width"]
@@ -248,8 +255,16 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
         if n > 1e-6 and method != "width":
             rel = rel + d_vec / n * p.post_radius
         dist = float(np.hypot(*rel))
-        sigma = {"base": 0.04 * dist + dist * dist / max(camera.position[2], 100.0) / f,
-                 "top": 0.06 * dist + 30.0, "width": (0.4 if partly else 0.2) * dist + 50.0}[method]
+        if method == "top":
+            # the top is a little above the camera: a row off, or a top at the crossbar's lower
+            # edge taken for the goal's top (a bar the table did not class, a blurred one), moves
+            # the range in proportion to the distance over that height
+            above = max(top_height - camera.position[2], p.min_top_height)
+            height_error = (p.top_height_error_bar if bar_side != "none" else 2.0 * p.post_radius)
+            sigma = 0.02 * dist + 30.0 + dist * (dist * p.top_row_error_px / f + height_error) / above
+        else:
+            sigma = {"base": 0.04 * dist + dist * dist / max(camera.position[2], 100.0) / f,
+                     "width": (0.4 if partly else 0.2) * dist + 50.0}[method]
         posts.append(PostDetection(
             colour=GOAL_COLOURS[Colour(g["colour"])], side="unknown", image_x=base_u, image_y=base_v,
             top_y=g["top"], width_px=w, rel_x=float(rel[0]), rel_y=float(rel[1]),
@@ -279,6 +294,26 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
             if posts[k].side == "unknown" and bar_sides[k] in ("left", "right"):
                 posts[k].side = bar_sides[k]
     return posts, whole, segs
+
+
+def _axis_top(grid: np.ndarray, colours: tuple[int, ...], axis: np.ndarray, top: float, row_step: int,
+              col_step: int) -> float:
+    """The row where the post's colour ends going up its axis from `top` in the colour grid (one
+    sample of another colour is skipped): a post goes on where a crossbar joins it, whichever
+    segment took those rows."""
+    row = int(top // row_step)
+    gap = 0
+    best = row
+    while row > 0 and gap <= 1:
+        row -= 1
+        col = int(round(np.polyval(axis, row * row_step) / col_step))
+        if not 0 <= col < grid.shape[1]:
+            break
+        if grid[row, col] in colours:
+            best, gap = row, 0
+        else:
+            gap += 1
+    return float(best * row_step)
 
 
 def _crossbar_side(top_u: float, top_v: float, width: float, horizontal_blobs: Blobs,

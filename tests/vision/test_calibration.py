@@ -68,6 +68,30 @@ def test_auto_labels_agree_with_the_rendered_truth(renderer, theta):
         assert ((regions == lab) & (labels == lab)).sum() > 0.5 * (labels == lab).sum(), lab
 
 
+@pytest.mark.parametrize("camera, distance, side, turn, pitch", [
+    ("top", 250.0, 0.0, 0.0, 0.4), ("top", 300.0, 120.0, 1.0, 0.3), ("top", 350.0, -150.0, 2.5, 0.2),
+    ("top", 450.0, 0.0, 0.5, 0.4), ("top", 600.0, 200.0, 2.0, 0.0), ("bottom", 300.0, 120.0, 1.0, 0.3),
+    ("bottom", 600.0, 200.0, 2.0, 0.0)])
+def test_auto_labels_of_a_robot_close_by_seen_from_above_give_band_samples_only_on_the_band(renderer, camera, distance,
+                                                                                             side, turn, pitch):
+    # a teammate pressing against the viewer: the camera looks down onto its torso, which hides the
+    # band's top and is wider than the labelled torso core
+    mate = SceneRobot("red", 2, distance, side, turn)
+    scene = Scene(ball_x=-2000.0, ball_y=-1500.0, robots=[SceneRobot("red", 1, 0.0, 0.0, 0.0, 0.0, pitch), mate], viewer=0)
+    _, labels = renderer.render(scene, camera, None, labels=True)
+    regions = auto_label(scene.camera(camera), FieldObjects(robots=[KnownRobot("red", mate.x, mate.y, mate.theta)]))
+    lut = region_class_lut()
+    mine, truth = lut[erode_regions(regions, 2)], lut[labels]
+    for c in (Colour.PINK, Colour.WHITE):
+        ours = mine == c
+        if ours.any():
+            assert (truth[ours] == c).mean() > 0.99, (c, int(ours.sum()), float((truth[ours] == c).mean()))
+    # the band's sides still give samples where they show (a 2 px erosion takes much of a thin band)
+    shown = (labels == Label.BAND_RED).sum()
+    if shown > 1000:
+        assert (mine == Colour.PINK).sum() > 0.15 * shown, float((mine == Colour.PINK).sum() / shown)
+
+
 def test_a_table_from_a_handful_of_auto_labelled_dark_frames_meets_the_targets_on_held_out_frames():
     table, fitter = calibrate("dark", n_frames=8, seed=2011)
     assert set(fitter.samples) >= {"green", "white", "orange", "yellow", "blue", "pink", "robot_blue"}
@@ -109,6 +133,42 @@ def test_overlapping_near_and_far_posts_are_kept_apart(renderer, pipeline, x):
         tx, ty = _rel(scene, post.x, post.y)
         d = math.hypot(tx, ty)
         assert min(math.hypot(p.rel_x - tx, p.rel_y - ty) for p in yellow) < 0.08 * d
+
+
+@pytest.mark.parametrize("x, y, theta", [(2499.0, 1474.0, -1.38), (2512.0, 1410.0, -1.37), (2526.0, 1344.0, -1.37)])
+def test_a_near_post_joined_by_its_crossbar_at_the_image_top_is_not_ranged_from_the_join(renderer, pipeline, x, y, theta):
+    # a keeper walking back to its goal: the near post leaves the image at the bottom and, at the
+    # top, runs into the crossbar's rows (another segment); its top is not in view
+    scene = Scene(ball_x=0.0, ball_y=0.0, robots=[SceneRobot("red", 1, x, y, theta, 0.25, 0.11)], viewer=0)
+    res, _ = _see(renderer, pipeline, scene)
+    yellow = [p for p in res.posts if p.colour == "yellow"]
+    assert len(yellow) == 2
+    truth = [_rel(scene, post.x, post.y) for post in renderer.field.posts_of("yellow")]
+    for p in yellow:
+        tx, ty = min(truth, key=lambda t: abs(math.remainder(math.atan2(t[1], t[0]) - math.atan2(p.rel_y, p.rel_x), 2 * math.pi)))
+        d = math.hypot(tx, ty)
+        assert abs(math.hypot(p.rel_x, p.rel_y) - d) < 0.15 * d, (p.method, math.hypot(p.rel_x, p.rel_y), d)
+
+
+def test_a_far_post_ranged_from_its_top_has_a_sigma_that_covers_a_top_taken_at_the_crossbar(renderer, pipeline):
+    # a keeper's frame of a match: the far goal behind robots (no base in view), its crossbar not
+    # classed blue in the blur of a nodding head; the posts' blue ends between the bar's lower edge and the goal's top
+    from spl.camera import CameraCalibration
+
+    calibration = CameraCalibration(-0.00669, 0.00957, 0.00371)
+    robots = [SceneRobot("red", 1, 2600.0, 300.0, -3.05, 0.013, 0.0), SceneRobot("blue", 2, -1501.0, 670.0, 0.002, -0.157, 0.126),
+              SceneRobot("blue", 4, 1274.0, 130.0, 0.085, 0.223, 0.445), SceneRobot("red", 2, 1790.0, 225.0, 2.194, 0.904, 0.279)]
+    scene = Scene(ball_x=1469.0, ball_y=192.0, robots=robots, viewer=0, calibration=calibration, head_yaw_rate=0.03, head_pitch_rate=3.0,
+                  lighting=Lighting(brightness=1.024, cast=(0.922, 1.060, 1.035)))
+    yuyv, _ = renderer.render(scene, "top", np.random.default_rng(0))
+    v = robots[0]
+    res = pipeline.process(yuyv, camera_in_ground(v.head_yaw, v.head_pitch, "top", None, calibration=calibration))
+    from_top = [p for p in res.posts if p.colour == "blue" and p.method == "top"]
+    assert from_top, res.posts
+    truth = [_rel(scene, post.x, post.y) for post in renderer.field.posts_of("blue")]
+    for p in from_top:
+        tx, ty = min(truth, key=lambda t: abs(math.remainder(math.atan2(t[1], t[0]) - math.atan2(p.rel_y, p.rel_x), 2 * math.pi)))
+        assert abs(math.hypot(p.rel_x, p.rel_y) - math.hypot(tx, ty)) < 2.0 * p.distance_sigma, (p, math.hypot(tx, ty))
 
 
 @pytest.mark.parametrize("distance, pitch, light", [(500.0, 0.4, (1.0, 0.0, 0.0)), (700.0, 0.35, (1.0, 0.0, 0.0)),
