@@ -45,7 +45,6 @@ class SimpleWorldModelParams:
     single_gain: float = quantity(0.12, "", "blend of the position correction from a single matched landmark")
     fit_sigma: float = quantity(80.0, "mm", "position sigma a pose fit pulls the estimate towards")
     fit_min_sigma: float = quantity(60.0, "mm", "smallest position sigma after a pose fit")
-    fit_max_residual: float = quantity(150.0, "mm", "a pose fit whose landmarks miss their matches by more than this (RMS) is a wrong match and is not used")
     single_min_sigma: float = quantity(80.0, "mm", "smallest position sigma after a single-landmark correction")
     odometry_sigma_per_m: float = quantity(60.0, "mm/m", "position uncertainty added per metre walked")
     max_sigma: float = quantity(2000.0, "mm", "largest position sigma")
@@ -92,16 +91,6 @@ def rigid_fit(field_pts, rel_pts) -> tuple[float, float, float]:
     tx = mfx - (c * mrx - s * mry)
     ty = mfy - (s * mrx + c * mry)
     return tx, ty, th
-
-
-def fit_residual(pairs, x: float, y: float, theta: float) -> float:
-    """mm: RMS distance between each matched field landmark and where pose (x, y, theta) puts its
-    robot-relative sighting."""
-    c, s = math.cos(theta), math.sin(theta)
-    total = 0.0
-    for (lx, ly), (rx, ry) in pairs:
-        total += (x + c * rx - s * ry - lx) ** 2 + (y + s * rx + c * ry - ly) ** 2
-    return math.sqrt(total / len(pairs))
 
 
 class SimpleWorldModel(Module):
@@ -193,10 +182,6 @@ class SimpleWorldModel(Module):
         p = self.params
         if len(pairs) >= 2:
             fx, fy, fth = rigid_fit([a for a, _ in pairs], [b for _, b in pairs])
-            if fit_residual(pairs, fx, fy, fth) > p.fit_max_residual:
-                # the seen landmarks are not laid out like the ones they were matched to (two
-                # percepts 85 mm apart matched to corners 600 mm apart fit a pose 2.6 m off)
-                return
             g = p.fit_gain
             self.pose[0] += g * (fx - self.pose[0])
             self.pose[1] += g * (fy - self.pose[1])
