@@ -23,7 +23,7 @@ class SoccerParams:
     own_goal_radius: float = quantity(1300.0, "mm", "no valid kick ends within this of the own goal")
     corner_depth: float = quantity(1200.0, "mm", "a ball this close to the goal line and outside the funnel is in a corner")
     corner_area_depth: float = quantity(900.0, "mm", "from a corner the area this deep in front of the goal is valid")
-    opponent_clearance: float = quantity(150.0, "mm", "a kick passing or stopping this close to an opponent is invalid (the ball meets a robot within about 125 mm of its centre: legs and ball radius)")
+    opponent_clearance: float = quantity(250.0, "mm", "a kick passing or stopping this close to an opponent is invalid")
     opponent_ignore_near: float = quantity(200.0, "mm", "the first part of a kick's path, not checked for opponents")
     # ---- kicks (Table 4)
     long_distance: float = quantity(3500.0, "mm", "long kicks and gap kicks")
