@@ -7,7 +7,7 @@ these in its config folder; sweeps try values of them.
 
 from __future__ import annotations
 
-from spl.records import flag, quantity, record
+from spl.records import flag, quantity, record, text
 
 
 @record
@@ -46,12 +46,10 @@ class SoccerParams:
     # ---- approach and kick
     approach_distance: float = quantity(300.0, "mm", "the point behind the ball the approach aims at")
     circle_radius: float = quantity(380.0, "mm", "radius of the arc walked around the ball")
-    kick_spot_x: float = quantity(165.0, "mm", "ball distance in front of the torso where the foot meets it")
-    kick_spot_y: float = quantity(55.0, "mm", "ball offset to the side of the torso for the kicking foot")
-    kick_reach_x_min: float = quantity(120.0, "mm", "nearest ball distance the kick engine reaches")
-    kick_reach_x_max: float = quantity(215.0, "mm", "farthest ball distance the kick engine reaches")
-    kick_reach_y_min: float = quantity(15.0, "mm", "smallest ball offset to the side the kick engine reaches")
-    kick_reach_y_max: float = quantity(105.0, "mm", "largest ball offset to the side the kick engine reaches")
+    kick_reach: str = text("agent/motion/data/kick_reach.json",
+                           "the kick engine's reach table (`python -m tools.motion.kick_reach`): where the ball must lie for each leg and direction; relative to the repository root")
+    kick_reach_margin: float = quantity(15.0, "mm", "the ball must lie this far inside the kick engine's reach for the kick to be requested (the engine measures the ball again)")
+    kick_evaluation_range: float = quantity(465.0, "mm", "within this ball distance the kicks are evaluated and the robot steps the ball onto its foot")
     kick_angle_inside: float = quantity(30.0, "deg", "largest kick angle to the inside of the kicking leg")
     kick_angle_outside: float = quantity(5.0, "deg", "largest kick angle to the outside of the kicking leg")
     align_gain: float = quantity(1.2, "1/s", "walk speed per mm of ball-to-kick-spot error while stepping the ball onto the foot (sideways x1.25)")

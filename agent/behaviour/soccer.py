@@ -48,6 +48,7 @@ from agent.memory.blocks import (
     TeamMessagesIn,
 )
 from spl.field import SPL_2011
+from spl.kick_reach import KickReach
 from spl.geometry import to_field, to_relative, wrap_angle
 from spl.nao import NAO, STAND_TORSO_HEIGHT, WALK_MAX_OMEGA, WALK_MAX_VX, WALK_MAX_VY
 from spl.rules import attack_sign, ready_position
@@ -71,6 +72,8 @@ class Soccer:
 
     params: SoccerParams
     frame: AttackFrame
+    reach: KickReach | None = None
+    """the kick engine's reach (where the ball must lie for each kick)"""
     obstacles: list[Obstacle] = field(default_factory=list)
     opponents_a: list[tuple[float, float]] = field(default_factory=list)
     role: str = ""
@@ -348,7 +351,7 @@ class ApproachAndKick(Task):
             s.kick_reason = "paused at the ball (ball holding rule)"
             return None
         # Algorithm 2 runs once the ball is near enough to kick after a short final alignment
-        if dist < p.kick_reach_x_max + 250.0 and ball.rel_x > 0.0:
+        if dist < p.kick_evaluation_range and ball.rel_x > 0.0:
             self.phase = "align"
             if self._kick_or_align(ctx, s, region, kicks, a_ball, a_theta, t):
                 return None
@@ -405,10 +408,8 @@ class ApproachAndKick(Task):
             leg = "left"
         else:
             leg = "left" if ball.rel_y >= 0.0 else "right"
-        side = 1.0 if leg == "left" else -1.0
-        in_reach = (p.kick_reach_x_min <= ball.rel_x <= p.kick_reach_x_max
-                    and p.kick_reach_y_min <= side * ball.rel_y <= p.kick_reach_y_max)
-        if in_reach:
+        reach = s.reach
+        if reach.reachable(leg, rel_heading, ball.rel_x, ball.rel_y, p.kick_reach_margin):
             req.kick, req.kick_leg = True, leg
             req.kick_heading, req.kick_distance = rel_heading, chosen.kick.distance
             req.walk_vx = req.walk_vy = req.walk_omega = 0.0
@@ -417,8 +418,10 @@ class ApproachAndKick(Task):
                 s.kick_reason = "first valid kick in order" if chosen.valid else s.kick_reason
             self.phase, self.wait = "kick", 0
             return True
-        # a valid kick exists: step the ball onto the kicking foot without turning away
-        ex, ey = ball.rel_x - p.kick_spot_x, ball.rel_y - side * p.kick_spot_y
+        # a valid kick exists: step the ball onto the kicking foot, to the spot deepest inside the kick
+        # engine's reach for this direction, without turning away
+        spot_x, spot_y = reach.spot(leg, rel_heading)
+        ex, ey = ball.rel_x - spot_x, ball.rel_y - spot_y
         vx, vy = _no_push(ctx, s, _clamp(p.align_gain * ex, -60.0, p.align_max_vx), _clamp(p.align_gain * 1.25 * ey, -p.align_max_vy, p.align_max_vy))
         req.walk_vx, req.walk_vy = vx, vy
         req.walk_omega = 0.0
@@ -646,9 +649,11 @@ class SoccerBehaviour(Module):
     provides = (MotionRequest, BehaviourTrace)
     thread = COGNITION
     Params = SoccerParams
+    data_files = {"kick_reach": "json"}
 
-    def __init__(self, memory, rng, params=None):
-        super().__init__(memory, rng, params)
+    def __init__(self, memory, rng, params=None, data=None):
+        super().__init__(memory, rng, params, data)
+        self.reach = KickReach.from_dict(self.data["kick_reach"])
         self.root = PlaySoccer()
         self.head = ActiveHead()
         self.role = ""
@@ -665,7 +670,7 @@ class SoccerBehaviour(Module):
         f = AttackFrame(sign)
         ti = gs.team_info(ident.team)
         penalized = 0 < ident.player <= len(ti.penalties) and ti.penalties[ident.player - 1] != 0
-        soccer = Soccer(params=p, frame=f)
+        soccer = Soccer(params=p, frame=f, reach=self.reach)
         players, soccer.obstacles = self._team(m, ident, pose, frame.sim_time, f, penalized)
         opponents = [(o.x, o.y) for o in m.get(OpponentModel).opponents]
         soccer.opponents_a = [f.point(x, y) for x, y in opponents]

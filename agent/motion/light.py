@@ -8,7 +8,11 @@ kick as the kick engine times it: from a rising `MotionRequest.kick` the robot s
 `kick_strike` with the requested leg, direction and distance - the moment the engine's foot meets
 the ball, when the light world gives the ball the kick engine's measured result. Both times are
 the kick engine's, measured in the PyBullet world by `python -m tools.sim.kick_outcome`
-(`tools/sim/data/kick_outcome.json`; a test keeps them equal). While fallen nothing walks or kicks.
+(`tools/sim/data/kick_outcome.json`; a test keeps them equal). Like the engine's Check Ball, the
+kick is refused `check_ball_time` s after the request when the ball (the ball model's, robot-relative)
+is out of the foot's reach for the requested direction (the engine's reach table, `spl.kick_reach`),
+or after `check_ball_max` s when no ball is known: the robot stood for nothing, as in the PyBullet
+world. While fallen nothing walks or kicks.
 
 It runs on the cognition thread (30 Hz) after the behaviour: the light world holds each command
 until the next one, as the PyBullet world holds the last command it got.
@@ -17,8 +21,9 @@ until the next one, as the PyBullet world holds the last command it got.
 from __future__ import annotations
 
 from agent.framework.module import COGNITION, Module
-from agent.memory.blocks import FrameInfo, MotionCommand, MotionRequest, SensorReadings
-from spl.records import quantity, record
+from agent.memory.blocks import BallModel, FrameInfo, MotionCommand, MotionRequest, SensorReadings
+from spl.kick_reach import KickReach
+from spl.records import quantity, record, text
 from spl.nao import (
     HEAD_PITCH_MAX_SPEED,
     HEAD_YAW_MAX_SPEED,
@@ -48,16 +53,25 @@ class LightMotionParams:
     strike_delay: float = quantity(1.44, "s", "from the kick request to the ball moving (the kick engine's, measured)")
     kick_duration: float = quantity(2.615, "s", "how long the kick engine's kick takes (measured)")
     default_kick_distance: float = quantity(2000.0, "mm", "kick distance when a request names none (the motion engine's default)")
+    check_ball_time: float = quantity(0.30, "s", "from the kick request to the kick engine's reach test (head settling and three camera frames)")
+    check_ball_max: float = quantity(0.70, "s", "the kick is given up after this long when no ball is known (the kick engine's Check Ball)")
+    kick_reach: str = text("agent/motion/data/kick_reach.json", "the kick engine's reach table (`python -m tools.motion.kick_reach`), relative to the repository root")
 
 
 class LightMotion(Module):
     requires = (FrameInfo, SensorReadings, MotionRequest)
+    uses = (BallModel,)
     provides = (MotionCommand,)
     thread = COGNITION
     Params = LightMotionParams
+    data_files = {"kick_reach": "json"}
 
-    def __init__(self, memory, rng, params=None):
-        super().__init__(memory, rng, params)
+    def __init__(self, memory, rng, params=None, data=None):
+        super().__init__(memory, rng, params, data)
+        self.reach = KickReach.from_dict(self.data["kick_reach"])
+        self.checked = False
+        self.refused = 0
+        """kicks refused by the reach test so far"""
         self.joints = stand_posture()
         self.prev_kick_request = False
         self.kick_start = -1.0
@@ -81,11 +95,13 @@ class LightMotion(Module):
             self.kick_start = -1.0
         elif rising and self.kick_start < 0.0:
             distance = req.kick_distance if req.kick_distance > 0 else p.default_kick_distance
-            self.kick = (req.kick_leg or "left", req.kick_heading, distance)
+            self.kick = (req.kick_leg, req.kick_heading, distance)
             self.kick_start = t
-            self.struck = False
+            self.struck = self.checked = False
         kicking = False
         strike = False
+        if self.kick_start >= 0.0 and not self.checked:
+            self._check_ball(t - self.kick_start)
         if self.kick_start >= 0.0:
             elapsed = t - self.kick_start
             if elapsed >= p.kick_duration:
@@ -111,3 +127,23 @@ class LightMotion(Module):
         leg, heading, distance = self.kick if (strike and self.kick) else ("", 0.0, 0.0)
         m.set(MotionCommand(tick=frame.tick, walk_vx=vx, walk_vy=vy, walk_omega=om, joint_targets=q, kick_active=kicking,
                             camera=req.camera or "top", kick_strike=strike, kick_leg=leg, kick_heading=heading, kick_distance=distance))
+
+    def _check_ball(self, elapsed: float) -> None:
+        """The kick engine's Check Ball: the leg (when the request left it open) and the reach test."""
+        p = self.params
+        if elapsed < p.check_ball_time:
+            return
+        ball = self.memory.get(BallModel) if self.memory.has(BallModel) else None
+        if ball is None or not ball.valid:
+            if elapsed >= p.check_ball_max:
+                self.kick_start, self.checked = -1.0, True
+                self.refused += 1
+            return
+        self.checked = True
+        leg, heading, distance = self.kick
+        if leg not in ("left", "right"):
+            leg = "left" if ball.rel_y >= 0.0 else "right"
+        self.kick = (leg, heading, distance)
+        if not self.reach.reachable(leg, heading, ball.rel_x, ball.rel_y):
+            self.kick_start = -1.0
+            self.refused += 1

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from agent.behaviour.soccer import SoccerBehaviour
+from agent.behaviour.parameters import SoccerParams
+from agent.parameters import load_data
 from agent.memory import Memory
 from agent.memory.blocks import (
     BallModel,
@@ -45,9 +47,14 @@ def memory(player=4, pose=(0.0, 0.0, 0.0), ball=(1500.0, 0.0), ball_age=0.1, mat
     return m
 
 
+def soccer_behaviour(m, params=None):
+    params = params or SoccerParams()
+    return SoccerBehaviour(m, np.random.default_rng(0), params=params, data=load_data(SoccerBehaviour, params))
+
+
 def run(m, frames=1):
     ball = TeamBallFusion(m, np.random.default_rng(0))
-    b = SoccerBehaviour(m, np.random.default_rng(0))
+    b = soccer_behaviour(m)
     for _ in range(frames):
         ball.update()
         b.update()
@@ -149,7 +156,7 @@ def test_a_team_that_prefers_the_short_kick_to_dribbling_takes_it():
     wall = [(1500.0, 300.0 * k) for k in range(-6, 7)]
     m = memory(pose=(0.0, -60.0, 0.0), ball=(165.0, 0.0), opponents=wall)
     ball = TeamBallFusion(m, np.random.default_rng(0))
-    b = SoccerBehaviour(m, np.random.default_rng(0), params=SoccerParams(dribble_over_short_kick=False))
+    b = soccer_behaviour(m, SoccerParams(dribble_over_short_kick=False))
     ball.update()
     b.update()
     assert m.get(MotionRequest).kick and m.get(BehaviourTrace).kick_choice == "short_straight"
@@ -172,7 +179,7 @@ def test_dribbling_pauses_before_the_ball_holding_rule_would_call_it():
     wall = [(1500.0, 300.0 * k) for k in range(-6, 7)]
     m = memory(pose=(0.0, -60.0, 0.0), ball=(165.0, 0.0), opponents=wall)
     ball = TeamBallFusion(m, np.random.default_rng(0))
-    b = SoccerBehaviour(m, np.random.default_rng(0))
+    b = soccer_behaviour(m)
     speeds, reasons = [], []
     for i in range(int(30 * (p.dribble_burst + p.dribble_pause + 0.5))):
         t = 10.0 + i / 30.0
@@ -190,9 +197,12 @@ def test_dribbling_pauses_before_the_ball_holding_rule_would_call_it():
 def test_with_an_opponent_at_the_ball_and_no_valid_kick_it_kicks_at_once_where_no_opponent_stands():
     # at the sideline every kick leaves the region; an opponent touches the ball: no time to circle
     m = memory(pose=(1000.0, -1660.0, 0.0), ball=(1165.0, -1600.0), opponents=[(1250.0, -1740.0)])
-    req, trace = run(m, frames=2)
+    req, trace = run(m, frames=1)
     assert all(not k.valid for k in trace.kicks)
-    assert "quick kick: opponent at the ball" in trace.kick_reason and trace.kick_choice in ("", "long_leftward", "medium_leftward")
+    assert "quick kick: opponent at the ball" in trace.kick_reason
+    # at once (the ball lies in the kick engine's reach for it), to the left, away from the opponent
+    # behind the ball on the right and from the sideline
+    assert req.kick and req.kick_heading > math.radians(15.0), (trace.kick_choice, math.degrees(req.kick_heading))
 
 
 def test_a_quick_kick_never_goes_at_an_opponent():

@@ -147,3 +147,34 @@ def test_light_motion_times_the_kick_as_the_kick_engine_was_measured():
     k = KickOutcome.from_dict(measured)
     assert k.bounded_heading("left", 1.0) == pytest.approx(math.radians(5.0))
     assert k.bounded_heading("right", 1.0) == pytest.approx(math.radians(30.0))
+
+
+def _light_kick(ball_rel, heading=0.0, leg="left", seconds=3.0):
+    """Runs the light motion through one kick request at 30 Hz; (kick_active frames, strikes)."""
+    from agent.memory import Memory
+    from agent.memory.blocks import BallModel, FrameInfo, MotionCommand, MotionRequest, SensorReadings
+    from agent.parameters import load_data
+    m = Memory()
+    params = LightMotion.Params()
+    lm = LightMotion(m, np.random.default_rng(0), params=params, data=load_data(LightMotion, params))
+    m.set(SensorReadings())
+    m.set(BallModel(rel_x=ball_rel[0], rel_y=ball_rel[1], valid=True))
+    active = strikes = 0
+    for i in range(int(seconds * 30)):
+        m.set(FrameInfo(tick=i * 3, sim_time=i / 30.0, camera_frame=True, camera_index=i))
+        m.set(MotionRequest(kick=i >= 1, kick_leg=leg, kick_heading=heading, kick_distance=1500.0))
+        lm.update()
+        c = m.get(MotionCommand)
+        active += c.kick_active
+        strikes += c.kick_strike
+    return active / 30.0, strikes, lm.refused
+
+
+def test_light_motion_refuses_the_kicks_the_kick_engine_refuses_in_check_ball():
+    # the ball in front of the left foot: the engine kicks straight and 30 degrees to the right
+    assert _light_kick((150.0, 65.0)) == (pytest.approx(2.615, abs=0.05), 1, 0)
+    assert _light_kick((145.0, 5.0), heading=math.radians(-30.0))[1:] == (1, 0)
+    # too far away, or outside the foot for a kick to the right: Check Ball gives up after 0.3 s
+    for ball, heading in (((235.0, 60.0), math.radians(-30.0)), ((165.0, 100.0), math.radians(-30.0)), ((300.0, 50.0), 0.0)):
+        active, strikes, refused = _light_kick(ball, heading)
+        assert (strikes, refused) == (0, 1) and active == pytest.approx(0.3, abs=0.05), (ball, active)
