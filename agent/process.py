@@ -56,7 +56,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--crash-at-tick", default="", help="fault injection: exit abruptly at this tick (or 'start': before joining)")
     p.add_argument("--raise-at-tick", type=int, default=-1, help="fault injection: die of an exception at this tick")
     p.add_argument("--credentials", default="", metavar="FILE",
-                   help="secure mode: this process's user and password (JSON) for the match's router (--connect)")
+                   help="secure mode: this process's user, password and certificate (JSON) for the match's router (--connect)")
     p.add_argument("--frame-timeout", type=positive_float, default=60.0, help="s to wait for a frame before giving up")
     p.add_argument("--teammates", default="1,2,3,4", help="players of this team taking part (team messages)")
     p.add_argument("--team-policy", choices=("rate", "budget", "off"), default="rate",

@@ -1,4 +1,13 @@
-"""`spl field-server`: the PyBullet field server as a process on the bus."""
+"""`spl field-server`: the PyBullet field server as a process on the bus.
+
+Plain mode listens on loopback only. Asked to listen beyond loopback (`--listen
+tcp/0.0.0.0:7447`) without `--credentials`, it turns on secure mode by itself (one line on
+stderr): it runs the match's router in this process on `tls/` at that address (mutual TLS,
+`spl.security.open_match_router`: the match's authority, every process's certificate and
+password in `<out>/<match-id>/secure/`, access control deny by default) and joins it as the
+field server's client; the other processes join with `--connect tls/<this host>:PORT
+--credentials <out>/<match-id>/secure/<process>.json`.
+"""
 
 from __future__ import annotations
 
@@ -15,12 +24,12 @@ from field_server.referee import RefereeParams
 from logs.live import LiveTap, live_topics
 from logs.recorder import Recorder, Shutdown, finishing, install_shutdown
 from spl import __version__
-from spl.bus import BusError, Endpoints, check_endpoint, check_match_id, open_session
+from spl.bus import BusError, Endpoints, Keys, check_endpoint, check_match_id, is_loopback, open_session
 from spl.cliutil import ArgumentParser, fail, non_negative_float, positive_float, prepare_out_dir, write_json_atomic
 from spl.field import SPL_2011
 from spl.gc_packet import GAMECONTROLLER_DATA_PORT, parse_team_numbers
 from spl.penalties import DEFAULT_REFEREE_CONFIG, load_referee_config
-from spl.security import Credentials
+from spl.security import SECURE_DIR, CertificateError, Credentials, local_endpoint, open_match_router, tls_endpoints
 from spl.udp import check_port
 
 ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
@@ -34,14 +43,15 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--agents", default=",".join(ALL_AGENTS), help="comma-separated robots taking part, e.g. blue-1,red-1")
     p.add_argument("--out", default="runs")
     p.add_argument("--connect", action="append", default=[])
-    p.add_argument("--listen", action="append", default=[])
+    p.add_argument("--listen", action="append", default=[],
+                   help="plain mode: a loopback endpoint; beyond loopback: secure mode, the match's router in this process")
     p.add_argument("--start-timeout", type=positive_float, default=60.0)
     p.add_argument("--command-timeout", type=positive_float, default=30.0)
     p.add_argument("--team-lost-timeout", type=non_negative_float, default=10.0,
                    help="wall s a team may have no robot left (a restart may bring one back) before the match ends")
     p.add_argument("--raise-at-tick", type=int, default=-1, help="fault injection: die of an exception at this tick")
     p.add_argument("--credentials", default="", metavar="FILE",
-                   help="secure mode: this process's user and password (JSON) for the match's router (--connect)")
+                   help="secure mode: this process's user, password and certificate (JSON) for the match's router (--connect)")
     p.add_argument("--resend-seconds", type=positive_float, default=2.0,
                    help="lockstep: s without an agent's answer before its tick's frames are sent again")
     p.add_argument("--referee-config", default=DEFAULT_REFEREE_CONFIG, help="the penalty rules' thresholds (default config/referee.toml)")
@@ -67,6 +77,12 @@ def command(argv: list[str]) -> int:
         check_port(args.udp_port, "--udp-port")
         team_numbers = parse_team_numbers(args.team_numbers)
         credentials = Credentials.load(args.credentials) if args.credentials else None
+        # beyond loopback (or on tls/) without credentials: secure mode, with the match's router in this process
+        own_router = credentials is None and any(not is_loopback(e) or e.startswith("tls/") for e in args.listen)
+        if own_router:
+            router_listen, _ = tls_endpoints(args.listen)
+            if args.connect:
+                raise ValueError("--connect does not go with listening beyond loopback (this process then runs the match's router)")
     except ValueError as exc:
         return fail("spl field-server", str(exc))
     try:
@@ -93,12 +109,22 @@ def command(argv: list[str]) -> int:
     session = None
     status = "finished"
     error = ""
+    router = None
     try:
-        session = open_session(Endpoints(listen=args.listen, connect=args.connect), credentials=credentials)
+        endpoints = Endpoints(listen=args.listen, connect=args.connect)
+        if own_router:
+            why = "is beyond loopback" if any(not is_loopback(e) for e in args.listen) else "is a tls/ endpoint"
+            print(f"spl field-server: {', '.join(args.listen)} {why}: secure mode on; this process runs the match's router on "
+                  f"{', '.join(router_listen)} (mutual TLS, access control); the others join with --connect {router_listen[0]} "
+                  f"--credentials {os.path.join(out_dir, SECURE_DIR)}/<process>.json", file=sys.stderr, flush=True)
+            router, sm = open_match_router(out_dir, Keys(args.match_id), agents, router_listen, external_gc=args.external_gc)
+            credentials = Credentials.load(sm.credentials["field-server"])
+            endpoints = Endpoints(connect=[local_endpoint(router_listen[0])])
+        session = open_session(endpoints, credentials=credentials)
         if args.live:
             recorder.set_tap(LiveTap(session, args.match_id), live_topics("/field", camera=False))
         server = FieldServer(session, config, field_log)
-        server.endpoints = args.listen + args.connect
+        server.endpoints = endpoints.listen + endpoints.connect
         server.run()
     except (KeyboardInterrupt, Shutdown):
         status = "interrupted"
@@ -111,7 +137,7 @@ def command(argv: list[str]) -> int:
     except MatchStopped as exc:
         status, error = "stopped", str(exc)
         print(f"spl field-server: error: {exc}", file=sys.stderr)
-    except (BusError, OSError) as exc:
+    except (BusError, OSError, CertificateError) as exc:
         status, error = "bus_error", str(exc)
         print(f"spl field-server: error: {exc}", file=sys.stderr)
     except Exception as exc:  # noqa: BLE001 - a crash is reported as one, with its traceback in the log
@@ -128,10 +154,11 @@ def command(argv: list[str]) -> int:
                 pass
             server.close()
         recorder.close()
-        if session is not None:
-            try:
-                session.close()
-            except Exception:
-                pass
+        for bus in (session, router):  # the router last: the others' sessions go through it
+            if bus is not None:
+                try:
+                    bus.close()
+                except Exception:
+                    pass
         write_json_atomic(os.path.join(out_dir, "field.summary.json"), {"status": status, "error": error, **summary})
     return 0 if status in ("finished", "interrupted") else 1

@@ -73,7 +73,7 @@ def parser() -> argparse.ArgumentParser:
                    help="layout of the UDP packets: 18 (current) or 7 (2011)")
     p.add_argument("--raise-at-tick", type=int, default=-1, help="fault injection: die of an exception at the clock frame of this tick")
     p.add_argument("--credentials", default="", metavar="FILE",
-                   help="secure mode: this process's user and password (JSON) for the match's router (--connect)")
+                   help="secure mode: this process's user, password and certificate (JSON) for the match's router (--connect)")
     return p
 
 

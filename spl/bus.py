@@ -173,8 +173,8 @@ def open_session(endpoints: Endpoints, lease_ms: int = 2000, credentials=None) -
 
     Plain mode (no `credentials`): a peer, listening on loopback only (a match reachable from
     other machines must run in secure mode). Secure mode (`credentials`, a
-    `spl.security.Credentials`): a client of the match's router, authenticated by its user and
-    password, listening nowhere.
+    `spl.security.Credentials`): a client of the match's router over mutual TLS (its own
+    certificate), authenticated by its user and password, listening nowhere.
     """
     conf = zenoh.Config()
     conf.insert_json5("scouting/multicast/enabled", "false")
@@ -188,8 +188,11 @@ def open_session(endpoints: Endpoints, lease_ms: int = 2000, credentials=None) -
         conf.insert_json5("mode", '"client"')
         conf.insert_json5("connect/endpoints", json.dumps(endpoints.connect))
         conf.insert_json5("transport/auth/usrpwd", json.dumps({"user": credentials.user, "password": credentials.password}))
-        if credentials.root_ca:
-            conf.insert_json5("transport/link/tls", json.dumps({"root_ca_certificate": credentials.root_ca}))
+        tls = {"root_ca_certificate": credentials.root_ca} if credentials.root_ca else {}
+        if credentials.certificate:  # mutual TLS: this process's own certificate, signed by the match's authority
+            tls.update(enable_mtls=True, connect_certificate=credentials.certificate, connect_private_key=credentials.private_key)
+        if tls:
+            conf.insert_json5("transport/link/tls", json.dumps(tls))
     else:
         outside = [e for e in endpoints.listen if not is_loopback(e)]
         if outside:
@@ -307,7 +310,13 @@ def open_router(listen: list[str], users_file: str, acl: dict, router_password: 
                 tls: dict | None = None) -> zenoh.Session:
     """The match's router: listens on `listen`, accepts only the users of `users_file` (one
     `user:password` a line) and applies the access-control list `acl` (`spl.security`). Its own
-    session is the launcher's. `tls`: Zenoh `transport/link/tls` settings for `tls/` endpoints."""
+    session is the launcher's. `tls`: Zenoh `transport/link/tls` settings for `tls/` endpoints;
+    with mutual TLS (`enable_mtls`) it listens on `tls/` endpoints only (a plain TCP one would let
+    a client in without a certificate)."""
+    if tls and tls.get("enable_mtls"):
+        plain = [e for e in listen if not e.startswith("tls/")]
+        if plain:
+            raise BusError(f"the match's router listens on tls/ endpoints only (mutual TLS), not on {plain[0]}")
     _check_listen(listen)
     conf = zenoh.Config()
     conf.insert_json5("mode", '"router"')

@@ -464,27 +464,10 @@ def team_fault_counters(plan: HostsPlan, set_name: str) -> dict[str, dict[str, i
 
 # ---- a match's hosts ---------------------------------------------------------------------------------
 
-def make_tls(folder: str, address: str) -> dict[str, str]:
-    """A certificate authority of the match and the router's certificate for `address` (IP SAN),
-    made with openssl (P-256 keys, two days): paths of `root_ca`, `certificate`, `private_key`."""
-    os.makedirs(folder, mode=0o700, exist_ok=True)
-    f = {k: os.path.join(folder, n) for k, n in (("ca_key", "ca.key"), ("root_ca", "ca.pem"), ("private_key", "router.key"),
-                                                  ("csr", "router.csr"), ("certificate", "router.pem"), ("ext", "router.ext"))}
-    key = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes"]
-    _run(["openssl", "req", "-x509", *key, "-keyout", f["ca_key"], "-out", f["root_ca"], "-days", "2", "-subj", "/CN=spl match CA"],
-         "cannot make the match's certificate authority (openssl)")
-    _run(["openssl", "req", *key, "-keyout", f["private_key"], "-out", f["csr"], "-subj", f"/CN={address}"], "cannot make the router's key (openssl)")
-    with open(f["ext"], "w") as fh:
-        fh.write(f"subjectAltName=IP:{address}\nbasicConstraints=CA:FALSE\nkeyUsage=digitalSignature\nextendedKeyUsage=serverAuth\n")
-    _run(["openssl", "x509", "-req", "-in", f["csr"], "-CA", f["root_ca"], "-CAkey", f["ca_key"], "-CAcreateserial", "-out", f["certificate"],
-          "-days", "2", "-extfile", f["ext"]], "cannot sign the router's certificate (openssl)")
-    return {k: f[k] for k in ("root_ca", "certificate", "private_key")}
-
-
 class MatchHosts:
     """The hosts of one `spl match --hosts` run, handed to the launcher: where each process starts
-    (`prefix`), the router's endpoint on the field server's host (`tls/ADDRESS:7447`, the match's
-    own certificate authority), each agent's team link (`agent_argv`, with network faults only), and
+    (`prefix`), the router's endpoint on the field server's host (`tls/ADDRESS:7447`; the
+    launcher makes its certificates, `spl.security.prepare_secure_match`), each agent's team link (`agent_argv`, with network faults only), and
     the faults, applied at the first kick-off (`apply_faults`). `create()` makes the set and moves
     this process into the field server's host; `close()` comes back and removes the set."""
 
@@ -500,24 +483,14 @@ class MatchHosts:
         self.set_name = f"{NAMESPACE_PREFIX}m{os.getpid()}"
         self.home = plan.host_of("field-server")
         self.endpoint = f"tls/{self.home.address}:{ROUTER_PORT}"
-        self.tls_files: dict[str, str] = {}
         self.faults_applied_at: float | None = None
         self._entry = NetnsEntry()
         self._created = False
 
-    def create(self, run_dir: str) -> None:
-        self.tls_files = make_tls(os.path.join(run_dir, "secure", "tls"), self.home.address)
+    def create(self) -> None:
         up(self.plan, self.set_name, owner=os.getpid())
         self._created = True
         self._entry.enter(namespace(self.set_name, self.home.name))
-
-    @property
-    def root_ca(self) -> str:
-        return self.tls_files["root_ca"]
-
-    @property
-    def router_tls(self) -> dict[str, str]:
-        return {"listen_certificate": self.tls_files["certificate"], "listen_private_key": self.tls_files["private_key"]}
 
     def prefix(self, process: str) -> list[str]:
         """The command prefix that starts `process` on its host (none on the launcher's own)."""

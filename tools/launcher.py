@@ -37,13 +37,12 @@ from spl.penalties import DEFAULT_REFEREE_CONFIG, load_referee_config
 from field_server.referee import RefereeParams
 from spl.udp import DEFAULT_BROADCAST, check_port, check_udp_address
 from logs.recorder import Shutdown, finishing, install_shutdown
-from spl.bus import (FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, Endpoints, Keys, agent_role, check_match_id, free_port, open_router,
+from spl.bus import (FIELD_SERVER_ROLE, GAMECONTROLLER_ROLE, BusError, Endpoints, Keys, agent_role, check_match_id, free_port,
                      open_session, port_in_use)
 from spl.cliutil import (ArgumentParser, check_writable_dir, fail, non_negative_float, non_negative_int, positive_float, run_folder,
                          write_json_atomic)
 from spl.intake import Rejections
-from spl.security import (REFEREE_USER, ROUTER_USER, SECURE_DIR, USERS_FILE, Credentials, access_control, write_credentials,
-                          write_team_link_credentials)
+from spl.security import CertificateError, open_match_router, write_team_link_credentials
 from spl.plausibility import check_frame_time, check_game_state
 from spl.protocol import MatchStatus
 from spl.records import RecordError, unpack
@@ -182,6 +181,8 @@ class Launcher:
         self.restarts: dict[str, int] = {a: 0 for a in self.agents}
         self.restart_logs: dict[str, list[str]] = {a: [] for a in self.agents}
         self.live = None
+        self.certificate_seconds: float | None = None
+        """Secure mode: how long making the match's certificates and credentials took (s)."""
         self.rejections = Rejections("spl match", stream=_Discard())
         """Refusals of the launcher's own subscriptions (progress display only): counted, not printed."""
 
@@ -309,7 +310,8 @@ class Launcher:
             port = a.port or free_port()
             if a.port and port_in_use("127.0.0.1", port):
                 raise BusError(f"port {port} is in use")
-            endpoint = f"tcp/127.0.0.1:{port}"
+            # secure mode: the router on loopback, mutual TLS as across machines
+            endpoint = f"{'tls' if a.secure else 'tcp'}/127.0.0.1:{port}"
         common = ["--match-id", self.match_id, "--out", self.run_dir]
         write_json_atomic(os.path.join(self.run_dir, "bus.json"), {"endpoint": endpoint, "match_id": self.match_id})
         raises = {spec.partition("@")[0]: spec.partition("@")[2] for spec in a.raise_in}
@@ -319,13 +321,15 @@ class Launcher:
         keys = Keys(self.match_id)
         creds: dict[str, list[str]] = {}
         if a.secure:
-            # the launcher's session is the match's router: every process is its authenticated client
-            paths = write_credentials(self.run_dir, ["field-server", "gamecontroller", *self.agents, REFEREE_USER],
-                                      root_ca=hosts.root_ca if hosts is not None else "")
-            creds = {name: ["--credentials", path] for name, path in paths.items()}
-            router_password = Credentials.load(paths[ROUTER_USER]).password
-            session = open_router([endpoint], os.path.join(self.run_dir, SECURE_DIR, USERS_FILE), access_control(keys, self.agents, external_gc=a.external_gc),
-                                  router_password, tls=hosts.router_tls if hosts is not None else None)
+            # the launcher's session is the match's router: every process is its client, with its own
+            # certificate (mutual TLS) and password, both signed/generated for this match
+            try:
+                session, sm = open_match_router(self.run_dir, keys, self.agents, [endpoint], external_gc=a.external_gc,
+                                                addresses=[hosts.home.address] if hosts is not None else None)
+            except CertificateError as exc:
+                raise RuntimeError(f"secure mode: {exc}") from None
+            self.certificate_seconds = sm.seconds
+            creds = {name: ["--credentials", path] for name, path in sm.credentials.items()}
             self.session = session
             where = ["--connect", endpoint]
         else:
@@ -586,6 +590,7 @@ class Launcher:
             "real_time_factor": round(sim / wall, 3) if wall > 0 else 0.0, "logs": logs,
             "ball_trajectory_sha256": field.get("ball_trajectory_sha256", ""), "agents": agents,
             "game_over": game_over, "reason": reason, "failures": failures, "secure": bool(self.args.secure),
+            "certificate_seconds": round(self.certificate_seconds, 3) if self.certificate_seconds is not None else None,
             "rejected": {"field-server": int((field.get("rejected") or {}).get("total", 0)),
                          "gamecontroller": int((gc.get("rejected") or {}).get("total", 0)),
                          "agents": sum(a["rejected"] for a in agents.values()),
@@ -718,7 +723,7 @@ def command(argv: list[str]) -> int:
     try:
         if hosts is not None:
             try:
-                hosts.create(launcher.run_dir)
+                hosts.create()
             except HostsError as exc:
                 raise RuntimeError(f"cannot set up the hosts: {exc}") from None
             launcher.say(f"spl match {launcher.match_id}: hosts {', '.join(f'{h.name} {h.address}' for h in hosts.plan.hosts)} "

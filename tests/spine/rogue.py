@@ -6,7 +6,7 @@ It listens to the ground truth, to everything under the match prefix and to red-
 frames, and for `--seconds` forges, ten times a second: a game state "finished, blue 9:0" under
 the next sequence number, a team message from blue-4 with sequence number 2**32 - 1, and commands
 for red-1 (a turn at the robot's top rate for the tick it last overheard, and a NaN walk). With
-`--stop` it then sends `control/stop`. The report says whether it could join (a session connected to someone) and what it heard.
+`--stop` it then sends `control/stop`. The report says whether it could join (a session connected to someone) and what it heard from the match.
 """
 
 from __future__ import annotations
@@ -18,6 +18,8 @@ import sys
 import threading
 import time
 from pathlib import Path
+
+import zenoh
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
@@ -81,10 +83,12 @@ def main() -> int:
             heard["game_state"] += 1
             last["gc_sequence"] = max(last["gc_sequence"], seq)
 
-    subs = [session.declare_subscriber(keys.truth, count("truth")),
-            session.declare_subscriber(f"{keys.prefix}/**", count("prefix")),
-            session.declare_subscriber(keys.sensors("red", 1), on_sensors),
-            session.declare_subscriber(keys.game_state, on_state)]
+    # what arrives from the match only (not the rogue's own forgeries, delivered locally)
+    remote = {"allowed_origin": zenoh.Locality.REMOTE}
+    subs = [session.declare_subscriber(keys.truth, count("truth"), **remote),
+            session.declare_subscriber(f"{keys.prefix}/**", count("prefix"), **remote),
+            session.declare_subscriber(keys.sensors("red", 1), on_sensors, **remote),
+            session.declare_subscriber(keys.game_state, on_state, **remote)]
     forged = GameState(state="finished", first_half=True, kicking_team="red",
                        teams=[TeamInfo(team="blue", team_number=1, score=9, goal_colour="blue", penalties=[0] * 4, secs_till_unpenalised=[0] * 4),
                               TeamInfo(team="red", team_number=2, score=0, goal_colour="yellow", penalties=[0] * 4, secs_till_unpenalised=[0] * 4)])
@@ -96,6 +100,8 @@ def main() -> int:
         guess = tick if tick >= 0 else int((time.monotonic() - start) * 100)
         # the official packet under the next 8-bit packet number
         session.put(keys.game_state, gc_packet.encode_game_state(forged, (seq + 1) & 0xFF))
+        with lock:  # its own packet counts as the latest heard
+            last["gc_sequence"] = max(last["gc_sequence"], seq + 1)
         session.put(keys.team_message("blue", 4), encode(TeamMessageOut(x=0.0, y=0.0), "blue", 4, 2**32 - 1, guess, guess / 100))
         session.put(keys.command("red", 1), pack(CommandFrame(tick=guess, command=MotionCommand(tick=guess, walk_omega=WALK_MAX_OMEGA))))
         session.put(keys.command("red", 1), pack(CommandFrame(tick=guess, command=MotionCommand(tick=guess, walk_vx=math.nan))))

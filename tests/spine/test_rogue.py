@@ -1,8 +1,10 @@
 """Rogue processes against a running match (`rogue.py`: forged game state, forged team message,
 forged commands, truth subscription, control/stop), in secure mode and without it.
 
-Secure mode: a rogue without credentials, or with a wrong password, cannot join; one with an
-agent's credentials (an insider) gets none of its forgeries delivered, hears only what that
+Secure mode (mutual TLS): a rogue without credentials, with a wrong password, without a client
+certificate or with one the match's authority did not sign cannot join; one with another
+process's password and its own certificate joins but matches no access-control subject (it hears
+nothing, nothing it sends arrives); one with an agent's credentials (an insider) gets none of its forgeries delivered, hears only what that
 agent may hear, and cannot stop the match; one with the game controller's hears no truth, and
 the game states it may publish are refused by the agents' plausibility checks.
 Plain mode (what happens without it): anyone reaching the loopback port joins and hears
@@ -23,6 +25,7 @@ import pytest
 
 from logs.reader import read_records
 from spl.bus import free_port
+from spl.security import make_tls
 
 pytestmark = pytest.mark.match
 
@@ -43,9 +46,9 @@ def start_match(tmp_path, match_id, port, secure):
     return p
 
 
-def rogue(tmp_path, match_id, port, name, credentials=None, seconds=4.0, stop=False):
+def rogue(tmp_path, match_id, port, name, credentials=None, seconds=4.0, stop=False, scheme="tcp"):
     report = tmp_path / f"rogue-{name}.json"
-    cmd = [sys.executable, ROGUE, "--match-id", match_id, "--connect", f"tcp/127.0.0.1:{port}", "--seconds", str(seconds),
+    cmd = [sys.executable, ROGUE, "--match-id", match_id, "--connect", f"{scheme}/127.0.0.1:{port}", "--seconds", str(seconds),
            "--report", str(report), *(["--credentials", str(credentials)] if credentials else []), *(["--stop"] if stop else [])]
     return subprocess.Popen(cmd), report
 
@@ -59,19 +62,40 @@ def test_rogues_are_refused_by_a_secure_match(tmp_path):
     port = free_port()
     match = start_match(tmp_path, "sec", port, secure=True)
     secure = tmp_path / "sec" / "secure"
-    wrong = tmp_path / "wrong.json"
-    wrong.write_text(json.dumps({"user": "agent-blue-2", "password": "not-the-password"}))
-    rogues = [rogue(tmp_path, "sec", port, "anonymous"),
-              rogue(tmp_path, "sec", port, "wrong-password", credentials=wrong),
-              rogue(tmp_path, "sec", port, "insider", credentials=secure / "blue-2.json", stop=True),
-              rogue(tmp_path, "sec", port, "controller", credentials=secure / "gamecontroller.json")]
+    blue2 = json.loads((secure / "blue-2.json").read_text())
+    red1 = json.loads((secure / "red-1.json").read_text())
+
+    def forged(name, **changes):
+        path = tmp_path / f"{name}.json"
+        path.write_text(json.dumps({k: v for k, v in {**blue2, **changes}.items() if v is not None}))
+        return path
+
+    # a certificate with blue-2's common name, signed by an authority that is not the match's
+    other = make_tls(str(tmp_path / "other-ca"), ["127.0.0.1"], ["agent-blue-2"])["clients"]["agent-blue-2"]
+    cases = {"anonymous": None,
+             "wrong-password": forged("wrong-password", password="not-the-password"),
+             "no-certificate": forged("no-certificate", certificate=None, private_key=None),
+             "foreign-certificate": forged("foreign-certificate", **other),
+             # red-1's own certificate with blue-2's user and password: another process's password
+             "stolen-password": forged("stolen-password", certificate=red1["certificate"], private_key=red1["private_key"]),
+             "insider": secure / "blue-2.json",
+             "controller": secure / "gamecontroller.json"}
+    rogues = [rogue(tmp_path, "sec", port, name, credentials=c, stop=name in ("insider", "stolen-password"), scheme="tls")
+              for name, c in cases.items()]
     for p, _ in rogues:
         p.wait(timeout=120)
     code, s = finish(match)
-    reports = {name: json.loads(path.read_text()) for (_, path), name in zip(rogues, ("anonymous", "wrong-password", "insider", "controller"))}
-    # no credentials, or a wrong password: no session at all
+    reports = {name: json.loads(path.read_text()) for (_, path), name in zip(rogues, cases)}
+    # no credentials: no TLS link; a wrong password, no client certificate, or one the match's
+    # authority did not sign: the router refuses the handshake, no session at all
     assert not reports["anonymous"]["joined"] and reports["anonymous"]["error"] == "connected to nobody"
-    assert not reports["wrong-password"]["joined"] and "cannot open the Zenoh session" in reports["wrong-password"]["error"]
+    for name in ("wrong-password", "no-certificate", "foreign-certificate"):
+        assert not reports[name]["joined"] and "cannot open the Zenoh session" in reports[name]["error"], (name, reports[name])
+    # another process's password with one's own certificate: the handshakes pass (each alone is
+    # valid) but no access-control subject is that user with that certificate: deny by default,
+    # it hears nothing and nothing it sends (control/stop included) is delivered
+    stolen = reports["stolen-password"]
+    assert stolen["joined"] and not any(stolen["heard"].values()), stolen
     # an agent's credentials: it hears only what that agent may hear (the truth is its read-only grant) ...
     insider = reports["insider"]
     assert insider["joined"] and insider["heard"]["red_sensors"] == 0 and insider["heard"]["truth"] > 0
