@@ -128,11 +128,12 @@ def parser() -> argparse.ArgumentParser:
                    help=f"serve the match live over the Foxglove WebSocket protocol on 127.0.0.1:PORT (default {DEFAULT_LIVE_PORT})")
     p.add_argument("--live-camera", default=None, metavar="ROBOT", help="with --live: the robot whose camera is shown (default: the first robot)")
     p.add_argument("--secure", action="store_true",
-                   help="secure mode: the launcher runs the match's router; every process authenticates with its own "
-                        "generated password and may only use its own keys (access control, deny by default)")
+                   help="secure mode: the launcher runs the match's router on tls/127.0.0.1 (mutual TLS); every process joins with "
+                        "its own certificate and password, made for the match, and may only use its own keys (access control, "
+                        "deny by default). On by itself with --hosts (listening beyond loopback)")
     p.add_argument("--hosts", default=None, metavar="default|PLAN.toml",
                    help="play across network hosts of this machine (namespaces, root only; tools/hosts.py): 'default' puts the field "
-                        "server and game controller on host field, each team on its own host; implies --secure (TLS router)")
+                        "server and game controller on host field, each team on its own host; turns --secure on (it listens beyond loopback)")
     p.add_argument("--net-loss", type=non_negative_float, default=None, metavar="P",
                    help="with --hosts and --mode realtime: team messages over UDP, nftables drops a fraction P of them from the kick-off")
     p.add_argument("--net-rate", type=positive_float, default=None, metavar="KBIT",
@@ -713,6 +714,9 @@ def command(argv: list[str]) -> int:
             hosts = MatchHosts(load_plan(args.hosts), agents, args.net_loss, args.net_rate)
         except ValueError as exc:
             return fail("spl match", str(exc))
+        if not args.secure:
+            print(f"spl match: --hosts listens beyond loopback ({hosts.endpoint}): secure mode on (mutual TLS, access control)",
+                  file=sys.stderr, flush=True)
         args.secure = True
     launcher = Launcher(args, hosts)
     try:
