@@ -1,8 +1,9 @@
 """`spl bench secure`: what secure mode costs, against plain mode, in one run.
 
 * Latency: the round trip of a 200-byte sensor-sized message, field server -> agent -> field
-  server, on this machine: plain (two peers on loopback) and secure (two authenticated clients of
-  a router with the match's access control, each hop checked against its grants).
+  server, on this machine: plain (two peers on loopback), through a router with passwords and the
+  access control on plain TCP, and secure as a match runs it (two clients of the router over
+  mutual TLS with the match's certificates, passwords, each hop checked against its grants).
 * Real-time factor: the same lockstep match (seed, robots, options) played plain and secure; the
   field server's per-tick phases of each, and whether both computed the same match (ball
   trajectory hash).
@@ -23,7 +24,7 @@ import zenoh
 
 from spl.bus import Endpoints, Keys, free_port, open_router, open_session
 from spl.cliutil import ArgumentParser
-from spl.security import ROUTER_USER, SECURE_DIR, USERS_FILE, Credentials, access_control, write_credentials
+from spl.security import ROUTER_USER, SECURE_DIR, USERS_FILE, Credentials, access_control, open_match_router, write_credentials
 
 
 def _round_trips(sender: zenoh.Session, echo: zenoh.Session, out_key: str, back_key: str, n: int) -> dict:
@@ -58,18 +59,28 @@ def latency(n: int) -> dict:
     plain = _round_trips(a, b, out_key, back_key, n)
     b.close()
     a.close()
+    figures = {"messages": n, "plain": plain}
     with tempfile.TemporaryDirectory(prefix="spl-bench-secure-") as run_dir:
-        paths = write_credentials(run_dir, ["field-server", "gamecontroller", "blue-1"])
+        # the router with passwords and access control on plain TCP (what TLS adds is the difference to "secure")
+        paths = write_credentials(os.path.join(run_dir, "tcp"), ["field-server", "gamecontroller", "blue-1"])
         endpoint = f"tcp/127.0.0.1:{free_port()}"
-        router = open_router([endpoint], os.path.join(run_dir, SECURE_DIR, USERS_FILE), access_control(keys, ["blue-1"]),
+        router = open_router([endpoint], os.path.join(run_dir, "tcp", SECURE_DIR, USERS_FILE), access_control(keys, ["blue-1"], certificates=False),
                              Credentials.load(paths[ROUTER_USER]).password)
         server = open_session(Endpoints(connect=[endpoint]), credentials=Credentials.load(paths["field-server"]))
         agent = open_session(Endpoints(connect=[endpoint]), credentials=Credentials.load(paths["blue-1"]))
-        secure = _round_trips(server, agent, out_key, back_key, n)
-        agent.close()
-        server.close()
-        router.close()
-    return {"messages": n, "plain": plain, "secure": secure}
+        figures["router_passwords_acl_tcp"] = _round_trips(server, agent, out_key, back_key, n)
+        for s in (agent, server, router):
+            s.close()
+        # secure mode as a match runs it: mutual TLS with the match's certificates, passwords, access control
+        endpoint = f"tls/127.0.0.1:{free_port()}"
+        router, sm = open_match_router(os.path.join(run_dir, "tls"), keys, ["blue-1"], [endpoint])
+        server = open_session(Endpoints(connect=[endpoint]), credentials=Credentials.load(sm.credentials["field-server"]))
+        agent = open_session(Endpoints(connect=[endpoint]), credentials=Credentials.load(sm.credentials["blue-1"]))
+        figures["secure"] = _round_trips(server, agent, out_key, back_key, n)
+        figures["certificate_seconds"] = round(sm.seconds, 3)
+        for s in (agent, server, router):
+            s.close()
+    return figures
 
 
 def _match(out: str, secure: bool, args) -> dict:
@@ -83,6 +94,7 @@ def _match(out: str, secure: bool, args) -> dict:
     with open(os.path.join(os.path.dirname(s["logs"]["field"]), "field.summary.json")) as fh:
         tick = json.load(fh).get("tick_ms", {})
     return {"real_time_factor": s["real_time_factor"], "wall_seconds": s["wall_seconds"], "sim_seconds": s["sim_seconds"],
+            "certificate_seconds": s.get("certificate_seconds"),
             "field_server_tick_ms": tick, "ball_trajectory_sha256": s["ball_trajectory_sha256"]}
 
 
