@@ -196,7 +196,7 @@ def open_session(endpoints: Endpoints, lease_ms: int = 2000, credentials=None) -
     else:
         outside = [e for e in endpoints.listen if not is_loopback(e)]
         if outside:
-            raise BusError(f"listening on {outside[0]}, beyond loopback, needs secure mode (a router and --credentials, see ARCHITECTURE.md)")
+            raise BusError(f"listening on {outside[0]}, beyond loopback, needs secure mode: connect to the match's router (spl router, or spl field-server --listen) with --credentials (ARCHITECTURE.md, \"Secure mode\")")
         conf.insert_json5("mode", '"peer"')
         conf.insert_json5("listen/endpoints", json.dumps(endpoints.listen or ["tcp/127.0.0.1:0"]))
         if endpoints.connect:

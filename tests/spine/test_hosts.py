@@ -199,6 +199,8 @@ def test_a_match_across_three_hosts_is_the_loopback_match(tmp_path):
     assert across.game_over and not across.summary["failures"]
     assert set(across.summary) == set(here.summary)
     assert across.summary["hosts"]["router"] == "tls/10.77.0.1:7447" and across.summary["secure"]
+    with open(os.path.join(across.run_dir, "secure", "blue-1.json")) as fh:  # mutual TLS: its own certificate
+        assert {"certificate", "private_key", "root_ca"} <= set(json.load(fh))
     assert {a: h["address"] for a, h in across.summary["hosts"]["plan"]["hosts"].items()} == {"field": "10.77.0.1", "blue": "10.77.0.2", "red": "10.77.0.3"}
     # lockstep: the same seed plays the same match, whichever network carries it
     assert across.ball_trajectory_sha256 == here.ball_trajectory_sha256
@@ -234,9 +236,13 @@ def test_ctrl_c_tears_the_hosts_down(tmp_path):
                           "--perception", "oracle", "--world-model", "simple", "--out", str(tmp_path), "--match-id", "hosts-int"],
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
+        lines = []
         for line in p.stderr:
+            lines.append(line.rstrip("\n"))
             if "kick-off" in line:
                 break
+        # it listens beyond loopback: secure mode on by itself, said in one line
+        assert lines[0] == "spl match: --hosts listens beyond loopback (tls/10.77.0.1:7447): secure mode on (mutual TLS, access control)"
         assert len([n for n in hosts.namespaces() if n.startswith(f"spl-m{p.pid}-")]) == 4
         p.send_signal(signal.SIGINT)
         assert p.wait(timeout=90) == 130
