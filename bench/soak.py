@@ -3,8 +3,8 @@
 Runs `--matches` (10) short lockstep matches one after the other (two robots, oracle perception,
 a 3 s half; every other one in secure mode with `--secure-too`) and after each checks that the
 match exited 0 and that nothing stayed behind: no process of that match, the loopback port free
-again, no half-written file in the run folder (only logs, summaries, process logs, the lock and
-the credentials). Figures: per match its exit code, wall seconds and what leaked; totals.
+again, no half-written file in the run folder (only logs, summaries, process logs, the lock,
+`bus.json` (the match's endpoint, for `spl gc`) and the credentials). Figures: per match its exit code, wall seconds and what leaked; totals.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from spl.bus import free_port, port_in_use
 from spl.cliutil import ArgumentParser
 
 EXPECTED_SUFFIXES = (".mcap", ".summary.json", ".log")
-EXPECTED_NAMES = (".launcher.lock", "secure")
+EXPECTED_NAMES = (".launcher.lock", "secure", "bus.json")
 
 
 def processes_of(match_id: str) -> list[int]:

@@ -89,6 +89,9 @@ class Credentials:
             raise CredentialsError(f"{path} is not a credentials file (JSON with user and password)")
         if bool(tls[1]) != bool(tls[2]):
             raise CredentialsError(f"{path} names a certificate without its private key, or a key without its certificate")
+        # relative paths are relative to the credentials file (the run folder's secure/ copied to another machine)
+        here = os.path.dirname(os.path.abspath(path))
+        tls = [os.path.join(here, f) if f else "" for f in tls]
         for f in tls:
             if f and not os.path.isfile(f):
                 raise CredentialsError(f"{path} names the file {f}, which is not there")
@@ -115,9 +118,15 @@ def write_credentials(run_dir: str, processes: list[str], root_ca: str = "",
     each process's credentials file, by process name (`field-server`, `gamecontroller`, `blue-2`).
     The router's user table is `run_dir/secure/users.txt`. `root_ca`: the certificate clients
     check the router's TLS certificate against; `clients`: each user's client certificate and key
-    (`make_tls`), both written into the credentials files."""
-    folder = os.path.join(run_dir, SECURE_DIR)
+    (`make_tls`), both written into the credentials files. Files inside `secure/` are named by
+    their path from it (`tls/agent-blue-2.pem`), so the folder works wherever it is copied."""
+    folder = os.path.abspath(os.path.join(run_dir, SECURE_DIR))
     os.makedirs(folder, mode=0o700, exist_ok=True)
+
+    def mine(f: str) -> str:  # a file of this folder by its path from here: the folder can move to another machine
+        f = os.path.abspath(f)
+        return os.path.relpath(f, folder) if f.startswith(folder + os.sep) else f
+
     table = []
     paths = {}
     for name in [ROUTER_USER, *processes]:
@@ -125,9 +134,9 @@ def write_credentials(run_dir: str, processes: list[str], root_ca: str = "",
         password = secrets.token_urlsafe(24)
         table.append(f"{user}:{password}")
         path = os.path.join(folder, f"{name}.json")
-        entry = {"user": user, "password": password, **({"root_ca": root_ca} if root_ca else {})}
+        entry = {"user": user, "password": password, **({"root_ca": mine(root_ca)} if root_ca else {})}
         if clients and user in clients:
-            entry.update(certificate=clients[user]["certificate"], private_key=clients[user]["private_key"])
+            entry.update(certificate=mine(clients[user]["certificate"]), private_key=mine(clients[user]["private_key"]))
         _write_private(path, json.dumps(entry))
         paths[name] = path
     _write_private(os.path.join(folder, USERS_FILE), "\n".join(table) + "\n")

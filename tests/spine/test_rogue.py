@@ -15,6 +15,7 @@ command can still be obeyed and `control/stop` ends the match (reported as not f
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -25,7 +26,7 @@ import pytest
 
 from logs.reader import read_records
 from spl.bus import free_port
-from spl.security import make_tls
+from spl.security import Credentials, make_tls
 
 pytestmark = pytest.mark.match
 
@@ -62,12 +63,12 @@ def test_rogues_are_refused_by_a_secure_match(tmp_path):
     port = free_port()
     match = start_match(tmp_path, "sec", port, secure=True)
     secure = tmp_path / "sec" / "secure"
-    blue2 = json.loads((secure / "blue-2.json").read_text())
-    red1 = json.loads((secure / "red-1.json").read_text())
+    blue2 = dataclasses.asdict(Credentials.load(str(secure / "blue-2.json")))  # its files by their full paths
+    red1 = dataclasses.asdict(Credentials.load(str(secure / "red-1.json")))
 
     def forged(name, **changes):
         path = tmp_path / f"{name}.json"
-        path.write_text(json.dumps({k: v for k, v in {**blue2, **changes}.items() if v is not None}))
+        path.write_text(json.dumps({k: v for k, v in {**blue2, **changes}.items() if v}))
         return path
 
     # a certificate with blue-2's common name, signed by an authority that is not the match's

@@ -3,6 +3,7 @@ with its credentials file (as on separate hosts), and a rogue that lacks the roo
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 import subprocess
@@ -13,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from spl.bus import free_port
+from spl.security import Credentials
 
 pytestmark = [pytest.mark.match, pytest.mark.skipif(shutil.which("openssl") is None, reason="needs openssl to make certificates")]
 
@@ -54,11 +56,12 @@ def test_a_match_through_a_tls_router_with_processes_started_one_by_one(tmp_path
                      "--world-model", "simple", "--credentials", str(secure / "blue-4.json"))]
         # a rogue with a real password but without the root certificate cannot even complete the TLS handshake
         no_ca = tmp_path / "no-ca.json"
-        no_ca.write_text(json.dumps({k: v for k, v in json.loads((secure / "blue-4.json").read_text()).items() if k != "root_ca"}))
+        no_ca.write_text(json.dumps({k: v for k, v in dataclasses.asdict(Credentials.load(str(secure / "blue-4.json"))).items() if k != "root_ca"}))
         report = tmp_path / "rogue.json"
         subprocess.run([sys.executable, str(Path(__file__).with_name("rogue.py")), "--match-id", "tls1", "--connect", endpoint,
                         "--credentials", str(no_ca), "--seconds", "1", "--report", str(report)], check=True, timeout=60)
-        assert not json.loads(report.read_text())["joined"]
+        r = json.loads(report.read_text())
+        assert not r["joined"] and "cannot open the Zenoh session" in r["error"]
         codes = [p.wait(timeout=300) for p in procs]
         assert codes == [0, 0, 0]
         field = json.loads((out / "tls1" / "field.summary.json").read_text())
@@ -96,8 +99,10 @@ def test_the_router_makes_the_match_certificates_and_moves_tcp_to_tls(tmp_path):
         assert router.stdout.readline().startswith(f"spl router: match r2 routed on tls/127.0.0.1:{port} (mutual TLS")
         assert f"listening on tcp/127.0.0.1:{port} -> tls/127.0.0.1:{port}" in err.read_text()
         secure = out / "r2" / "secure"
-        mine = json.loads((secure / "blue-4.json").read_text())
-        assert {"root_ca", "certificate", "private_key"} <= set(mine) and mine["root_ca"] == str(secure / "tls" / "ca.pem")
+        # the files of secure/ are named from there: the folder works wherever it is copied
+        assert json.loads((secure / "blue-4.json").read_text())["certificate"] == "tls/agent-blue-4.pem"
+        mine = dataclasses.asdict(Credentials.load(str(secure / "blue-4.json")))
+        assert mine["root_ca"] == str(secure / "tls" / "ca.pem") and mine["private_key"] == str(secure / "tls" / "agent-blue-4.key")
         endpoint = f"tls/127.0.0.1:{port}"
         # its own credentials: in
         assert rogue(tmp_path, "own", "r2", endpoint, secure / "blue-4.json")["joined"]
@@ -105,7 +110,8 @@ def test_the_router_makes_the_match_certificates_and_moves_tcp_to_tls(tmp_path):
         other = make_tls(str(tmp_path / "other"), ["127.0.0.1"], ["agent-blue-4"])["clients"]["agent-blue-4"]
         foreign = tmp_path / "foreign.json"
         foreign.write_text(json.dumps({**mine, **other}))
-        assert not rogue(tmp_path, "foreign", "r2", endpoint, foreign)["joined"]
+        r = rogue(tmp_path, "foreign", "r2", endpoint, foreign)
+        assert not r["joined"] and "cannot open the Zenoh session" in r["error"]
         # the plain TCP port is gone: only tls/ is there
         assert not rogue(tmp_path, "plain", "r2", f"tcp/127.0.0.1:{port}", secure / "blue-4.json")["joined"]
     finally:
@@ -136,9 +142,10 @@ def test_a_field_server_asked_to_listen_beyond_loopback_turns_secure_mode_on(tmp
         # nothing listens in the clear, and a process without its certificate cannot join
         assert not rogue(tmp_path, "plain", "fs1", f"tcp/127.0.0.1:{port}", secure / "blue-4.json")["joined"]
         no_cert = tmp_path / "no-cert.json"
-        no_cert.write_text(json.dumps({k: v for k, v in json.loads((secure / "blue-4.json").read_text()).items()
+        no_cert.write_text(json.dumps({k: v for k, v in dataclasses.asdict(Credentials.load(str(secure / "blue-4.json"))).items()
                                        if k not in ("certificate", "private_key")}))
-        assert not rogue(tmp_path, "no-cert", "fs1", endpoint, no_cert)["joined"]
+        r = rogue(tmp_path, "no-cert", "fs1", endpoint, no_cert)
+        assert not r["joined"] and "cannot open the Zenoh session" in r["error"]
         procs += [spl("gamecontroller", *common, "--connect", endpoint, "--half-seconds", "3", "--halves", "1", "--ready-seconds", "1",
                       "--credentials", str(secure / "gamecontroller.json")),
                   spl("agent", *common, "--connect", endpoint, "--team", "blue", "--player", "4", "--teammates", "4", "--perception", "oracle",
