@@ -83,10 +83,18 @@ def test_rogues_are_refused_by_a_secure_match(tmp_path):
              "controller": secure / "gamecontroller.json"}
     rogues = [rogue(tmp_path, "sec", port, name, credentials=c, stop=name in ("insider", "stolen-password"), scheme="tls")
               for name, c in cases.items()]
+    # the manual referee joins with its own credentials (found in the run folder by `spl gc`) and is
+    # answered; an agent's credentials are not allowed to ask the game controller
+    gc = [sys.executable, "-m", "tools.cli", "gc", "--match-id", "sec", "--out", str(tmp_path), "--timeout", "3"]
+    referee = subprocess.run([*gc, "unpenalize", "blue", "2"], capture_output=True, text=True, timeout=60)
+    as_agent = subprocess.run([*gc, "--credentials", str(secure / "blue-4.json"), "unpenalize", "blue", "2"],
+                              capture_output=True, text=True, timeout=60)
     for p, _ in rogues:
         p.wait(timeout=120)
     code, s = finish(match)
     reports = {name: json.loads(path.read_text()) for (_, path), name in zip(rogues, cases)}
+    assert "no game controller answered" not in referee.stderr and (referee.stdout + referee.stderr).strip(), referee.stderr
+    assert as_agent.returncode == 1 and "no game controller answered" in as_agent.stderr
     # no credentials: no TLS link; a wrong password, no client certificate, or one the match's
     # authority did not sign: the router refuses the handshake, no session at all
     assert not reports["anonymous"]["joined"] and reports["anonymous"]["error"] == "connected to nobody"
