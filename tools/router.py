@@ -8,8 +8,8 @@ the match into `runs/final/secure/` (one credentials file each, readable by its 
 naming its certificate and the root certificate), prints how each process joins, and routes the
 match until Ctrl-C or SIGTERM, with mutual TLS and the access control of `spl.security` (deny by
 default). Copy each process's credentials file with the three files it names (its certificate,
-its key, the root certificate; `secure/tls/`) to the machine that runs it, keeping the paths, and
-start it with `--connect tls/<router host>:7447 --credentials <file>`. The router listens on
+its key, the root certificate: `tls/` beside it, named from there; never `tls/ca.key`) to the
+machine that runs it, and start it with `--connect tls/<router host>:7447 --credentials <file>`. The router listens on
 `tls/` endpoints only: a `tcp/` endpoint is moved to `tls/` on the same address (said on
 stderr), so passwords and traffic never cross a network in the clear and no process joins
 without its certificate. `--tls-certificate`/`--tls-private-key`/`--tls-root-ca`: the host's
