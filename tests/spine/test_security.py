@@ -86,3 +86,15 @@ def test_each_subject_is_a_user_and_its_certificate_common_name():
     assert {s["id"]: (s["usernames"], s["cert_common_names"]) for s in acl["subjects"]}["agent-blue-1"] == (["agent-blue-1"], ["agent-blue-1"])
     assert all(set(s) == {"id", "usernames", "cert_common_names"} for s in acl["subjects"])
     assert all("cert_common_names" not in s for s in access_control(Keys("m"), ["blue-1"], certificates=False)["subjects"])
+
+
+@needs_openssl
+def test_a_process_files_work_wherever_they_are_copied(tmp_path):
+    sm = prepare_secure_match(str(tmp_path / "run"), ["blue-1"], ["127.0.0.1"])
+    there = tmp_path / "other-machine"
+    (there / "tls").mkdir(parents=True)
+    shutil.copy(sm.credentials["blue-1"], there)
+    for name in ("agent-blue-1.pem", "agent-blue-1.key", "ca.pem"):
+        shutil.copy(tmp_path / "run" / "secure" / "tls" / name, there / "tls")
+    c = Credentials.load(str(there / "blue-1.json"))
+    assert (c.certificate, c.private_key, c.root_ca) == tuple(str(there / "tls" / n) for n in ("agent-blue-1.pem", "agent-blue-1.key", "ca.pem"))
