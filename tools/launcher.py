@@ -1,7 +1,8 @@
 """`spl match`: launch a whole match as separate processes and summarize it.
 
 Processes: the field server (listens on a loopback port), the game controller and eight agents
-(connect to it). The launcher waits for every process's liveliness token before kick-off and
+(connect to it); in secure mode the launcher's own session is the match's router (mutual TLS
+on `tls/127.0.0.1:PORT`) and all ten connect to it. The launcher waits for every process's liveliness token before kick-off and
 names any that never comes, shows a progress line while the match runs, carries on without an
 agent that dies during the match, and prints a summary at the end (one JSON object on stdout
 with `--json`). Ctrl-C or SIGTERM stops every process so that each finishes its log.
