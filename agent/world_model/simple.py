@@ -42,6 +42,8 @@ class SimpleWorldModelParams:
 
     gate: float = quantity(700.0, "mm", "a seen landmark matches the nearest field landmark of its kind within this distance")
     fit_gain: float = quantity(0.35, "", "blend of a pose fitted to two or more matched landmarks")
+    pair_tolerance: float = quantity(150.0, "mm", "two matches whose sightings lie farther apart or nearer than their landmarks by more than this (plus the fraction below) contradict each other")
+    pair_tolerance_fraction: float = quantity(0.25, "", "... plus this fraction of the landmarks' distance (sightings' errors grow with range)")
     single_gain: float = quantity(0.12, "", "blend of the position correction from a single matched landmark")
     fit_sigma: float = quantity(80.0, "mm", "position sigma a pose fit pulls the estimate towards")
     fit_min_sigma: float = quantity(60.0, "mm", "smallest position sigma after a pose fit")
@@ -178,8 +180,34 @@ class SimpleWorldModel(Module):
             match((feats.centre_circle_x, feats.centre_circle_y), [("centre", 0.0, 0.0)])
         return pairs
 
+    def _consistent(self, pairs):
+        """The matches whose sightings keep their landmarks' distances: a rigid motion keeps every
+        distance, so two matches whose sightings lie much nearer or farther apart than their
+        landmarks cannot both be right (two corners 600 mm apart matched to sightings 85 mm apart
+        would turn the pose by tens of degrees). The matches contradicting most others go (all of
+        them when tied: nothing tells which is wrong), until none contradict."""
+        p = self.params
+        pairs = list(pairs)
+        while len(pairs) >= 2:
+            bad = [0] * len(pairs)
+            for i in range(len(pairs)):
+                (lx, ly), (rx, ry) = pairs[i]
+                for j in range(i + 1, len(pairs)):
+                    (mx, my), (sx, sy) = pairs[j]
+                    d_field = math.hypot(lx - mx, ly - my)
+                    if abs(d_field - math.hypot(rx - sx, ry - sy)) > p.pair_tolerance + p.pair_tolerance_fraction * d_field:
+                        bad[i] += 1
+                        bad[j] += 1
+            most = max(bad)
+            if most == 0:
+                break
+            pairs = [pair for pair, b in zip(pairs, bad) if b < most]
+        return pairs
+
     def _correct(self, pairs) -> None:
         p = self.params
+        if len(pairs) >= 2:
+            pairs = self._consistent(pairs)
         if len(pairs) >= 2:
             fx, fy, fth = rigid_fit([a for a, _ in pairs], [b for _, b in pairs])
             g = p.fit_gain
