@@ -47,6 +47,8 @@ from spl.records import RecordError, pack, unpack
 from spl.udp import DEFAULT_BROADCAST, check_port, check_udp_address, drain, receiver, sender
 
 SERVER_LEFT = object()
+REPEAT_SECONDS = 1.0
+"""s of wall time without a clock frame after which the last game-state packet goes out again"""
 """Inbox marker: the field server's liveliness token went away."""
 
 
@@ -120,6 +122,9 @@ class ControllerNode:
         self.last_publish = -1e9
         self.packets = 0
         """packets published so far (the last one's number, unwrapped)"""
+        self.last_packet = b""
+        self.repeated = 0
+        """packets published again while the match stood still"""
         self.status_filter = gc_packet.PacketFilter(gc.team_numbers)
         self.status_seen: Counter[str] = Counter()
         self.waiting: list[tuple[zenoh.Query, RefereeCommand]] = []
@@ -148,6 +153,7 @@ class ControllerNode:
         self.gc.state.sequence = self.packets
         data = gc_packet.encode_game_state(self.gc.state, self.packets, players_per_team=self.gc.rules.players_per_team)
         self.state_pub.put(data)
+        self.last_packet = data
         self.recorder.write("/game_state", self.gc.state, t)
         if self.udp is not None:
             wire = data if self.udp.version == gc_packet.VERSION else gc_packet.encode_game_state(self.gc.state, self.packets, self.udp.version)
@@ -237,15 +243,23 @@ class ControllerNode:
     def run(self, idle_timeout: float) -> None:
         self.publish_state(0.0)
         self.last_publish = -1e9  # the first clock frame publishes again, for everyone who joined since
-        idle_since = time.monotonic()
+        idle_since = resent_at = time.monotonic()
         while True:
             self.take_queries()
             self.take_status()
             try:
                 item = self.inbox.get(timeout=0.05)
             except queue.Empty:
-                if time.monotonic() - idle_since > idle_timeout:
+                now = time.monotonic()
+                if now - idle_since > idle_timeout:
                     raise TimeoutError(f"no clock frame from the field server for {idle_timeout:.0f} s") from None
+                if now - max(idle_since, resent_at) >= REPEAT_SECONDS:
+                    # the match stands still: an agent whose subscription reached this process after
+                    # the packet its frame names went out waits for it; the same packet again (same
+                    # number and bytes: receivers drop duplicates, the log keeps one)
+                    self.state_pub.put(self.last_packet)
+                    self.repeated += 1
+                    resent_at = now
                 continue
             if item is SERVER_LEFT:
                 return
@@ -363,6 +377,7 @@ def command(argv: list[str]) -> int:
             "penalty_counts": penalties,
             "manual_commands": node.manual if node is not None else [],
             "packets_published": node.packets if node is not None else 0,
+            "packets_repeated": node.repeated if node is not None else 0,
             "udp_packets_sent": udp.sent if udp is not None else 0,
             "status_packets": dict(node.status_seen) if node is not None else {},
             "status_rejected": {**(node.status_filter.summary()["rejected"] if node is not None else {}),

@@ -178,3 +178,42 @@ def test_the_message_budget_counts_down_with_the_messages_sent():
     gc = GameController(rules())
     gc.step(0.1, [], {"blue": 30, "red": 2})
     assert (gc.team("blue").message_budget, gc.team("red").message_budget) == (1170, 1198)
+
+
+def test_a_standing_match_hears_the_last_game_state_again_so_a_late_subscriber_gets_it():
+    """An agent whose subscription reaches the game controller after the packet its first frame
+    names went out would wait for it for ever in lockstep: while no clock frame comes, the game
+    controller publishes its last packet again (same bytes) every second."""
+    import threading
+    import time
+
+    from gamecontroller import process as gcp
+    from gamecontroller.state_machine import GameController
+    from spl.bus import Endpoints, Keys, free_port, open_session
+
+    class Sink:
+        def write(self, *a, **k):
+            pass
+
+    port = free_port()
+    home = open_session(Endpoints(listen=[f"tcp/127.0.0.1:{port}"]))
+    late = None
+    node = gcp.ControllerNode(home, Keys("late"), GameController(rules()), Sink())
+    runner = threading.Thread(target=node.run, args=(30.0,), daemon=True)
+    try:
+        runner.start()
+        time.sleep(0.3)  # packet 1 is out, nobody heard it
+        late = open_session(Endpoints(connect=[f"tcp/127.0.0.1:{port}"]))
+        heard = []
+        sub = late.declare_subscriber(Keys("late").game_state, lambda s: heard.append(s.payload.to_bytes()))
+        deadline = time.monotonic() + 5.0
+        while not heard and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert heard and heard[0] == node.last_packet and node.packets == 1 and node.repeated >= 1
+        sub.undeclare()
+    finally:
+        node.inbox.put(gcp.SERVER_LEFT)
+        runner.join(5.0)
+        if late is not None:
+            late.close()
+        home.close()
