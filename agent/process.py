@@ -216,6 +216,8 @@ def command(argv: list[str]) -> int:
     status_udp = None
     rejections = None
     error = ""
+    cpu_first = cpu_last = 0.0
+    cpu_ticks = 0
     try:
         log_name = args.log_name or name
         recorder = Recorder(os.path.join(out_dir, f"{log_name}.mcap"), prefix=f"/{args.team}/{args.player}", metadata={
@@ -272,6 +274,10 @@ def command(argv: list[str]) -> int:
         interface = SimulatorInterface(runtime, link, args.mode, args.frame_timeout, camera=camera, team=team, recorder=agent_log,
                                        status_udp=status_udp)
         while interface.run_tick():
+            if cpu_ticks == 0:
+                cpu_first = time.process_time()  # CPU from the first frame on: the match, not the start-up
+            cpu_ticks += 1
+            cpu_last = time.process_time()
             if interface.last_tick == args.raise_at_tick:
                 raise InjectedFault(f"fault injection at tick {interface.last_tick}")
             if crash_tick >= 0 and interface.last_tick >= crash_tick:
@@ -322,7 +328,10 @@ def command(argv: list[str]) -> int:
                        "teamcomm": team_summary, "status_packets": interface.status_sent if interface else 0,
                        "status_packets_udp": status_udp.sent if status_udp else 0,
                        "game_state_packets": link.packets.summary() if link else None,
-                       "rejected": rejections.summary() if rejections else {"total": 0, "by_key": {}}}
+                       "rejected": rejections.summary() if rejections else {"total": 0, "by_key": {}},
+                       # process CPU (all threads) between the first and the last tick, and per tick after the first
+                       "cpu_seconds": round(cpu_last - cpu_first, 3),
+                       "cpu_ms_per_tick": round((cpu_last - cpu_first) / max(1, cpu_ticks - 1) * 1000.0, 4)}
             try:
                 with open(os.path.join(out_dir, f"{args.log_name or name}.summary.json"), "w") as fh:
                     json.dump(summary, fh)

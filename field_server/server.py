@@ -142,6 +142,8 @@ class FieldServer:
         self.team_sequences: dict[str, int] = {a: 0 for a in config.agents}
         self.ball_hash = hashlib.sha256()
         self.wall_start = 0.0
+        self.cpu_start = 0.0
+        """Process CPU time (all threads) when the first tick started."""
         self.timing = {"controller": 0.0, "publish": 0.0, "wait_agents": 0.0, "physics": 0.0}
         """Wall seconds spent in each phase of the tick loop."""
         self._add_robots()
@@ -558,6 +560,7 @@ class FieldServer:
     def run(self) -> None:
         self.wait_for_participants()
         self.wall_start = time.monotonic()
+        self.cpu_start = time.process_time()
         realtime = self.config.mode == "realtime"
         while not self.game_over and self.world.sim_time < self.config.max_sim_seconds:
             self.step_tick()
@@ -570,6 +573,8 @@ class FieldServer:
 
     def summary(self) -> dict:
         wall = time.monotonic() - self.wall_start if self.wall_start else 0.0
+        cpu = time.process_time() - self.cpu_start if self.wall_start else 0.0
+        serial = sum(v for k, v in self.timing.items() if k != "wait_agents")
         return {
             "ticks": self.tick, "sim_seconds": round(self.world.sim_time, 3), "wall_seconds": round(wall, 3),
             "goals": self.officials.goals, "ball_trajectory_sha256": self.ball_hash.hexdigest(),
@@ -579,6 +584,8 @@ class FieldServer:
             "score": {t.team: t.score for t in self.game.teams}, "team_messages": dict(self.team_sent),
             "external_gc_packets": self.packet_filter.summary() if self.external is not None else None,
             "tick_ms": {k: round(v / max(1, self.tick) * 1000.0, 4) for k, v in self.timing.items()},
+            "serial_ms_per_tick": round(serial / max(1, self.tick) * 1000.0, 4),
+            "cpu_seconds": round(cpu, 3),
             "rejected": self.rejections.summary(),
         }
 

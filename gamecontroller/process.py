@@ -354,7 +354,7 @@ def command(argv: list[str]) -> int:
             slot = penalties.setdefault(f"{team}-{player}", {})
             slot[name] = slot.get(name, 0) + 1
         write_json_atomic(os.path.join(out_dir, "gamecontroller.summary.json"), {
-            "status": status, "error": error, "score": gc.score(), "game_over": gc.game_over, "half": gc.half,
+            "status": status, "error": error, "cpu_seconds": round(time.process_time(), 3), "score": gc.score(), "game_over": gc.game_over, "half": gc.half,
             "rejected": node.rejections.summary() if node is not None else {"total": 0, "by_key": {}},
             "goals": [{"team": g.team, "player": g.player, "sim_time": round(g.sim_time, 3), "half": g.half} for g in gc.goals],
             "states": [[round(t, 3), s] for t, s in gc.events],

@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib
 import os
 import sys
+import time
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "match": ("tools.launcher", "Run a whole match: field server, game controller and eight agents"),
@@ -63,10 +64,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if profile_dir:
             # SPL_PROFILE=DIR: write a cProfile of this command to DIR/<command>-<pid>.prof
+            # (SPL_PROFILE_CLOCK=cpu: the main thread's CPU time instead of the wall clock, so time
+            # spent waiting or descheduled on a busy machine does not count)
             import cProfile
 
             os.makedirs(profile_dir, exist_ok=True)
-            prof = cProfile.Profile()
+            cpu_clock = os.environ.get("SPL_PROFILE_CLOCK", "wall") == "cpu"
+            prof = cProfile.Profile(time.thread_time) if cpu_clock else cProfile.Profile()
             try:
                 return int(prof.runcall(module.command, rest) or 0)
             finally:

@@ -595,7 +595,24 @@ class Launcher:
             "external_gc_packets": field.get("external_gc_packets"),
             "udp_packets_sent": int(gc.get("udp_packets_sent", 0)),
             "hosts": self.hosts.summary() if self.hosts is not None else None,
+            "cpu": cpu_summary(field, gc, {name: self._read(f"{name}.summary.json") for name in self.agents}, wall),
         }
+
+
+def cpu_summary(field: dict, gc: dict, agents: dict[str, dict], wall: float) -> dict:
+    """CPU seconds per process kind (each process's own count, all its threads: the field server and
+    the agents from their first tick, the game controller from its start), the cores they used
+    together and each kind's share, the field server's serial work per tick and the agents' CPU
+    per motion tick."""
+    kinds = {"field-server": float(field.get("cpu_seconds", 0.0)), "gamecontroller": float(gc.get("cpu_seconds", 0.0)),
+             "agents": sum(float(s.get("cpu_seconds", 0.0)) for s in agents.values())}
+    total = sum(kinds.values())
+    per_tick = [float(s["cpu_ms_per_tick"]) for s in agents.values() if "cpu_ms_per_tick" in s]
+    return {"seconds": {k: round(v, 3) for k, v in kinds.items()}, "total_seconds": round(total, 3),
+            "cores_used": round(total / wall, 3) if wall > 0 else 0.0,
+            "share": {k: round(v / total, 3) if total > 0 else 0.0 for k, v in kinds.items()},
+            "agent_ms_per_tick": round(sum(per_tick) / len(per_tick), 4) if per_tick else 0.0,
+            "field_server_serial_ms_per_tick": field.get("serial_ms_per_tick", 0.0)}
 
 
 def exit_code(summary: dict) -> int:
