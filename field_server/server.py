@@ -46,6 +46,17 @@ def _split(name: str) -> tuple[str, int]:
     return team, int(player)
 
 
+_ROLES: dict[str, str] = {}
+
+
+def _role(name: str) -> str:
+    """The liveliness role of an agent named `team-player` (computed once per name)."""
+    role = _ROLES.get(name)
+    if role is None:
+        role = _ROLES[name] = agent_role(*_split(name))
+    return role
+
+
 @dataclass
 class ServerConfig:
     match_id: str
@@ -144,8 +155,12 @@ class FieldServer:
         self.wall_start = 0.0
         self.cpu_start = 0.0
         """Process CPU time (all threads) when the first tick started."""
-        self.timing = {"controller": 0.0, "publish": 0.0, "wait_agents": 0.0, "physics": 0.0}
-        """Wall seconds spent in each phase of the tick loop."""
+        self.timing = {"controller": 0.0, "publish": 0.0, "log_truth": 0.0, "wait_agents": 0.0, "physics": 0.0}
+        """Wall seconds spent in each phase of the tick loop (log_truth: writing the truth frame and its
+        views to the log, after the frames are out, while the agents compute)."""
+        self.timing_cpu = dict.fromkeys(self.timing, 0.0)
+        """CPU seconds of the main thread in each phase (wait_agents: decoding and checking the commands)."""
+        self._truth_to_log: TruthFrame | None = None
         self._add_robots()
         # per-tick traffic arrives on channel receivers read by the main thread (no callback per
         # message); liveliness changes arrive on a callback, which wakes a blocked receive
@@ -401,7 +416,7 @@ class FieldServer:
             while True:
                 with self.cv:
                     alive = set(self.alive)
-                waiting = [a for a in self.active if a not in decoded and agent_role(*_split(a)) in alive]
+                waiting = [a for a in self.active if a not in decoded and _role(a) in alive]
                 if not waiting:
                     break
                 woken = self._take_command(self.command_sub.recv(), decoded)
@@ -430,7 +445,7 @@ class FieldServer:
         for a in list(self.active):
             cf = decoded.get(a)
             if cf is None:
-                if agent_role(*_split(a)) not in alive:
+                if _role(a) not in alive:
                     self._drop_agent(a)
                 continue
             self.frames_answered[a] += 1
@@ -462,7 +477,7 @@ class FieldServer:
             frame = TruthFrame(tick=self.tick, truth=truth)
             self._last_truth = pack(frame)
             self.truth_pub.put(self._last_truth)
-            self.recorder.write("/truth", frame, t)
+            self._truth_to_log = frame
         else:
             self._last_truth = None
         for a in self.active:
@@ -488,7 +503,7 @@ class FieldServer:
     def _readmit(self) -> None:
         """A dropped agent whose process is back (restarted) re-enters from its sideline."""
         with self.cv:
-            back = [a for a in self.lost if a not in self.active and a in self.departed and agent_role(*_split(a)) in self.alive]
+            back = [a for a in self.lost if a not in self.active and a in self.departed and _role(a) in self.alive]
             for a in back:
                 self.departed.discard(a)
         for a in back:
@@ -521,6 +536,7 @@ class FieldServer:
     def step_tick(self) -> None:
         tm = self.timing
         t0 = time.perf_counter()
+        c0 = time.thread_time()
         if self.stop_requested.is_set():
             raise MatchStopped("stopped by a control/stop request")
         if self.tick == self.config.raise_at_tick:
@@ -532,17 +548,34 @@ class FieldServer:
         if self.tick % self.config.gc_period_ticks == 0:
             self._exchange_with_controller()
         t1 = time.perf_counter()
+        c1 = time.thread_time()
         self._publish_frames()
         t2 = time.perf_counter()
+        c2 = time.thread_time()
+        if self._truth_to_log is not None:
+            # logged once every frame is out: the agents compute meanwhile
+            self.recorder.write("/truth", self._truth_to_log, self._truth_to_log.truth.sim_time)
+            self._truth_to_log = None
+        t2b = time.perf_counter()
+        c2b = time.thread_time()
         self._collect_commands()
         t3 = time.perf_counter()
+        c3 = time.thread_time()
         self.world.step()
         events = self.officials.observe(self.world.sim_time, self.tick)
         t4 = time.perf_counter()
+        c4 = time.thread_time()
         tm["controller"] += t1 - t0
         tm["publish"] += t2 - t1
-        tm["wait_agents"] += t3 - t2
+        tm["log_truth"] += t2b - t2
+        tm["wait_agents"] += t3 - t2b
         tm["physics"] += t4 - t3
+        cm = self.timing_cpu
+        cm["controller"] += c1 - c0
+        cm["publish"] += c2 - c1
+        cm["log_truth"] += c2b - c2
+        cm["wait_agents"] += c3 - c2b
+        cm["physics"] += c4 - c3
         bx, by, _, _ = self.world.ball_state()
         self.ball_hash.update(struct.pack("<2d", round(bx, 3), round(by, 3)))
         for ev in events:
@@ -574,7 +607,8 @@ class FieldServer:
     def summary(self) -> dict:
         wall = time.monotonic() - self.wall_start if self.wall_start else 0.0
         cpu = time.process_time() - self.cpu_start if self.wall_start else 0.0
-        serial = sum(v for k, v in self.timing.items() if k != "wait_agents")
+        serial = sum(v for k, v in self.timing.items() if k not in ("wait_agents", "log_truth"))
+        serial_cpu = sum(v for k, v in self.timing_cpu.items() if k not in ("wait_agents", "log_truth"))
         return {
             "ticks": self.tick, "sim_seconds": round(self.world.sim_time, 3), "wall_seconds": round(wall, 3),
             "goals": self.officials.goals, "ball_trajectory_sha256": self.ball_hash.hexdigest(),
@@ -585,6 +619,8 @@ class FieldServer:
             "external_gc_packets": self.packet_filter.summary() if self.external is not None else None,
             "tick_ms": {k: round(v / max(1, self.tick) * 1000.0, 4) for k, v in self.timing.items()},
             "serial_ms_per_tick": round(serial / max(1, self.tick) * 1000.0, 4),
+            "tick_cpu_ms": {k: round(v / max(1, self.tick) * 1000.0, 4) for k, v in self.timing_cpu.items()},
+            "serial_cpu_ms_per_tick": round(serial_cpu / max(1, self.tick) * 1000.0, 4),
             "cpu_seconds": round(cpu, 3),
             "rejected": self.rejections.summary(),
         }

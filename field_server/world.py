@@ -68,6 +68,23 @@ from field_server.body_model import (  # noqa: F401 - TICK_SECONDS and WalkNoise
     limit_command,
 )
 
+class BoundClient:
+    """A PyBullet client whose functions are bound to its physics server once: `BulletClient`
+    makes a new partial on every attribute access (a lookup through `__getattr__` and
+    `inspect.isbuiltin` per call); this keeps the first one."""
+
+    def __init__(self, client: bullet_client.BulletClient):
+        self._client = client
+
+    def __getattr__(self, name: str):
+        value = getattr(self._client, name)
+        setattr(self, name, value)
+        return value
+
+
+_JOINT_RANGES = [JOINT_LIMITS[n] for n in JOINT_NAMES]
+"""(lo, hi) rad of each joint, in joint order (the clamp of `set_command`, written out)."""
+
 LYING_TORSO_HEIGHT = 0.06
 """m: torso centre above the carpet when the robot lies on it."""
 
@@ -137,7 +154,7 @@ class FieldWorld:
         self.settings = settings or PhysicsSettings()
         self.rng = rng
         with quiet_stdout():
-            self.p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+            self.p = BoundClient(bullet_client.BulletClient(connection_mode=pybullet.DIRECT))
         p = self.p
         p.setGravity(0, 0, -9.81)
         p.setPhysicsEngineParameter(
@@ -148,6 +165,8 @@ class FieldWorld:
         self.robots: dict[str, SimRobot] = {}
         self._joint_ids = list(range(len(JOINT_NAMES)))
         self._lying_posture = [0.0] * len(JOINT_NAMES)
+        self._joint_forces = [self.settings.joint_force] * len(JOINT_NAMES)
+        self._joint_gains = [0.3] * len(JOINT_NAMES)
         self._build_field()
         self.ball = self._build_ball()
         self.sim_time = 0.0
@@ -226,7 +245,7 @@ class FieldWorld:
         r = self.robots[key]
         r.command[:] = limit_command(vx, vy, omega)
         if joint_targets is not None and len(joint_targets) == len(JOINT_NAMES):
-            r.joint_targets = [_clamp(q, *JOINT_LIMITS[n]) for q, n in zip(joint_targets, JOINT_NAMES)]
+            r.joint_targets = [lo if q < lo else hi if q > hi else q for q, (lo, hi) in zip(joint_targets, _JOINT_RANGES)]
         r.kick_active = kick_active
         r.camera = camera
 
@@ -340,8 +359,8 @@ class FieldWorld:
             p.setJointMotorControlArray(
                 r.body, self._joint_ids, p.POSITION_CONTROL,
                 targetPositions=self._lying_posture if r.fallen else r.joint_targets,
-                forces=[s.joint_force] * len(self._joint_ids),
-                positionGains=[0.3] * len(self._joint_ids),
+                forces=self._joint_forces,
+                positionGains=self._joint_gains,
             )
         if self.ball_frozen_at is not None:
             self.place_ball(*self.ball_frozen_at)
@@ -390,9 +409,9 @@ class FieldWorld:
         _, orn = p.getBasePositionAndOrientation(r.body)
         roll, pitch, _ = p.getEulerFromQuaternion(orn)
         _, ang = p.getBaseVelocity(r.body)
-        n = self.rng.normal(0, 1, 5)
+        n = self.rng.normal(0, 1, 5).tolist()  # Python floats: the same values, no numpy scalars to encode
         return SensorReadings(
-            joint_angles=[s[0] + 0.001 * k for s, k in zip(states, self.rng.normal(0, 1, len(states)))],
+            joint_angles=[s[0] + 0.001 * k for s, k in zip(states, self.rng.normal(0, 1, len(states)).tolist())],
             imu_roll=roll + 0.002 * n[0],
             imu_pitch=pitch + 0.002 * n[1],
             gyro_x=ang[0] + 0.01 * n[2],

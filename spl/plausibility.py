@@ -88,6 +88,10 @@ def check_tick_order(tick: int, last: int, lockstep: bool) -> None:
 
 
 # ---- commands -----------------------------------------------------------------------------------
+_TARGET_RANGES = [(JOINT_LIMITS[n][0] - JOINT_TOLERANCE, JOINT_LIMITS[n][1] + JOINT_TOLERANCE) for n in JOINT_NAMES]
+"""The accepted range of each joint target, in joint order."""
+
+
 def check_motion_command(c: MotionCommand) -> None:
     """A body command within the robot's walk limits and joint ranges (floats already finite)."""
     tol = 1.0 + WALK_TOLERANCE
@@ -98,9 +102,11 @@ def check_motion_command(c: MotionCommand) -> None:
     if targets:
         if len(targets) != len(JOINT_NAMES):
             raise _fail("out_of_range", f"{len(targets)} joint targets (expected {len(JOINT_NAMES)} or none)")
-        for name, q in zip(JOINT_NAMES, targets):
-            lo, hi = JOINT_LIMITS[name]
-            _within(f"joint target {name}", q, lo - JOINT_TOLERANCE, hi + JOINT_TOLERANCE)
+        for q, (lo, hi) in zip(targets, _TARGET_RANGES):
+            if not lo <= q <= hi:
+                for name, q in zip(JOINT_NAMES, targets):
+                    lo, hi = JOINT_LIMITS[name]
+                    _within(f"joint target {name}", q, lo - JOINT_TOLERANCE, hi + JOINT_TOLERANCE)
 
 
 def check_team_sequence(seq: int, last_seq: int, tick: int, last_tick: int) -> None:
