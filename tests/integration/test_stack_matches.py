@@ -178,7 +178,7 @@ def test_logged_radio_records_reconcile_with_the_counts(lossy):
 
 def test_loss_keeps_lockstep_matches_deterministic(lossy):
     a, b, _ = lossy
-    keep = lambda s: {k: v for k, v in s.items() if k not in ("match_id", "wall_seconds", "real_time_factor", "logs")}
+    keep = lambda s: {k: v for k, v in s.items() if k not in ("match_id", "wall_seconds", "real_time_factor", "cpu", "logs")}
     assert keep(a) == keep(b)
     ev_a = [(e.kind, e.sender, e.receiver, e.sequence, e.tick) for e in teamcomm_events(a["logs"]["red-2"])]
     ev_b = [(e.kind, e.sender, e.receiver, e.sequence, e.tick) for e in teamcomm_events(b["logs"]["red-2"])]

@@ -31,7 +31,7 @@ def matches(spl_match):
 
 
 def deterministic_part(s):
-    return {k: v for k, v in s.items() if k not in ("match_id", "wall_seconds", "real_time_factor", "logs")}
+    return {k: v for k, v in s.items() if k not in ("match_id", "wall_seconds", "real_time_factor", "cpu", "logs")}
 
 
 def test_all_ten_processes_ran_and_logged_the_whole_match(matches):
