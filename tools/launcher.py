@@ -608,11 +608,15 @@ def cpu_summary(field: dict, gc: dict, agents: dict[str, dict], wall: float) -> 
              "agents": sum(float(s.get("cpu_seconds", 0.0)) for s in agents.values())}
     total = sum(kinds.values())
     per_tick = [float(s["cpu_ms_per_tick"]) for s in agents.values() if "cpu_ms_per_tick" in s]
+    answer = [float(s["answer_cpu_ms_per_tick"]) for s in agents.values() if "answer_cpu_ms_per_tick" in s]
     return {"seconds": {k: round(v, 3) for k, v in kinds.items()}, "total_seconds": round(total, 3),
             "cores_used": round(total / wall, 3) if wall > 0 else 0.0,
             "share": {k: round(v / total, 3) if total > 0 else 0.0 for k, v in kinds.items()},
             "agent_ms_per_tick": round(sum(per_tick) / len(per_tick), 4) if per_tick else 0.0,
-            "field_server_serial_ms_per_tick": field.get("serial_ms_per_tick", 0.0)}
+            # main-thread CPU from a frame's arrival to the agent's answer: its share of the lockstep tick
+            "agent_answer_cpu_ms_per_tick": round(sum(answer) / len(answer), 4) if answer else 0.0,
+            "field_server_serial_ms_per_tick": field.get("serial_ms_per_tick", 0.0),
+            "field_server_serial_cpu_ms_per_tick": field.get("serial_cpu_ms_per_tick", 0.0)}
 
 
 def exit_code(summary: dict) -> int:

@@ -145,9 +145,45 @@ class AgentLog:
         self._last_trace_key: tuple | None = None
         self.team = str(identity.team)
         self.player = identity.player
+        self._held: list[tuple[Any, tuple]] | None = None
+
+    # ---- holding the writes of a tick -------------------------------------------------------------
+    def hold(self) -> None:
+        """From now on keep the writes (blocks, images, frame views) in order instead of encoding
+        them, until `release`: the simulator interface holds a tick's log while it computes and
+        answers, and writes it afterwards, while the field server steps the physics."""
+        if self._held is None:
+            self._held = []
+
+    def release(self) -> None:
+        """Write everything held, in the order it came, and stop holding."""
+        held, self._held = self._held, None
+        if held:
+            for method, args in held:
+                method(*args)
+
+    def write(self, topic: str, block: Any, sim_time: float) -> None:
+        if self._held is not None:
+            self._held.append((self._write, (topic, block, sim_time)))
+            return
+        self._write(topic, block, sim_time)
+
+    def image(self, image: CameraImage) -> None:
+        """A camera image captured this frame (logged with the frame's detections in `frame_done`)."""
+        if self._held is not None:
+            self._held.append((self._image_now, (image,)))
+            return
+        self._image_now(image)
+
+    def frame_done(self, memory) -> None:
+        """After the tick's modules ran: the views of this frame."""
+        if self._held is not None:
+            self._held.append((self._frame_done_now, (memory,)))
+            return
+        self._frame_done_now(memory)
 
     # ---- the runtime's blocks -----------------------------------------------------------------
-    def write(self, topic: str, block: Any, sim_time: float) -> None:
+    def _write(self, topic: str, block: Any, sim_time: float) -> None:
         name = topic.lstrip("/")
         p = self.policy
         rec = self.recorder
@@ -185,8 +221,7 @@ class AgentLog:
             self._behaviour(block, sim_time)
 
     # ---- what the interface hands over ------------------------------------------------------------
-    def image(self, image: CameraImage) -> None:
-        """A camera image captured this frame (logged with the frame's detections in `frame_done`)."""
+    def _image_now(self, image: CameraImage) -> None:
         every = self.policy.images_every
         if every > 0 and image.frame_index % every == 0:
             self._image = image
@@ -196,8 +231,7 @@ class AgentLog:
         if live > 0 and image.frame_index % live == 0 and self._image is None:
             self._live_image = image
 
-    def frame_done(self, memory) -> None:
-        """After the tick's modules ran: the views of this frame."""
+    def _frame_done_now(self, memory) -> None:
         f = self.frame
         if self._image is not None:
             self._camera_views(self._image, memory, f.sim_time, self.recorder.write_message)
@@ -289,8 +323,9 @@ class AgentLog:
             self._teamcomm = []
 
     def close(self) -> None:
-        """Write what is still pending (the last digests and team-comm lines) and finish the file."""
+        """Write what is still pending (held writes, the last digests and team-comm lines) and finish the file."""
         if not self.recorder.closed:
+            self.release()
             self._flush_teamcomm()
             self._flush_digests()
         self.recorder.close()

@@ -241,6 +241,9 @@ class SimulatorInterface:
         self.status_sent = 0
         self._truth: dict[int, TruthFrame] = {}
         self._last_progress = time.monotonic()
+        self.answer_cpu = 0.0
+        """CPU seconds of the main thread from a frame's arrival to its answer (the agent's part of a lockstep tick)."""
+        self.answered = 0
 
     # ---- sensor frames ------------------------------------------------------------------------------
     def _check_frame(self, frame: SensorFrame) -> None:
@@ -458,6 +461,10 @@ class SimulatorInterface:
             return True
         if self.last_tick < 0 and frame.tick > 0:
             self.joined_late = True
+        c0 = time.thread_time()
+        hold = getattr(self.recorder, "hold", None)
+        if hold is not None:
+            hold()  # the tick's log is written after the answer is out (`AgentLog.hold`)
         mem = self.runtime.memory
         mem.set(FrameInfo(tick=frame.tick, sim_time=frame.sim_time, camera_frame=frame.camera_frame, camera_index=frame.camera_index))
         mem.set(frame.sensors)
@@ -478,6 +485,8 @@ class SimulatorInterface:
         if self.recorder is not None:
             self.recorder.frame_done(mem)
         cmd = mem.get(MotionCommand)
+        if cmd.tick != frame.tick and hold is not None:
+            self.recorder.release()  # what is held was written before the command got its tick
         cmd.tick = frame.tick
         self.camera_name = cmd.camera or "top"
         team_seq = 0
@@ -487,6 +496,10 @@ class SimulatorInterface:
             team_seq = self.team.last_sent_seq
         self.last_command = CommandFrame(tick=frame.tick, command=cmd, team_sequence=team_seq)
         self.link.send(self.last_command)
+        self.answer_cpu += time.thread_time() - c0
+        self.answered += 1
+        if hold is not None:
+            self.recorder.release()
         if frame.tick % STATUS_PERIOD_TICKS == 0:
             self._status(frame)
         self.last_tick = frame.tick
