@@ -123,8 +123,10 @@ def check_team_sequence(seq: int, last_seq: int, tick: int, last_tick: int) -> N
 def check_sensor_readings(s: SensorReadings) -> None:
     if s.joint_angles and len(s.joint_angles) != len(JOINT_NAMES):
         raise _fail("out_of_range", f"{len(s.joint_angles)} joint angles (expected {len(JOINT_NAMES)})")
+    lo, hi = -2 * math.pi, 2 * math.pi
     for q in s.joint_angles:
-        _within("joint angle", q, -2 * math.pi, 2 * math.pi)
+        if not lo <= q <= hi:
+            _within("joint angle", q, lo, hi)
     # the IMU's angles carry noise: a robot lying on its back reads a little beyond pi
     _within("imu_roll", s.imu_roll, -2 * math.pi, 2 * math.pi)
     _within("imu_pitch", s.imu_pitch, -2 * math.pi, 2 * math.pi)
