@@ -7,11 +7,24 @@
   64^3 table and for a 128^3 table (2 MB, beyond the caches) to show the cache effect.
 * Vision pipeline: median wall and CPU time per frame over seeded rendered scenes.
 * Fast renderer: median wall and CPU time per frame (with and without the label map).
+
+`--scenes match`: the renderer and the pipeline on views taken from a recorded match instead of
+random scenes (the truth frames of a `field.mcap`, `--log`; without it a short oracle match is
+recorded first): for every truth frame and robot, the robots and ball in front of its camera are
+counted, and views with 3 or more in front, spread over the match, are rendered as that robot's
+camera saw them. Median and p90
+CPU per frame, next to the same figures for the random scenes.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -88,12 +101,64 @@ def _table1(frames: list[np.ndarray], bits: int, repeats: int, table_vuy: np.nda
     return out
 
 
+def _in_view(truth, viewer) -> int:
+    """Robots and ball within 4 m in front of a robot's camera (inside +-35 degrees of its gaze)."""
+    gaze = viewer.theta + viewer.head_yaw
+    n = 0
+    points = [(r.x, r.y) for r in truth.robots if r is not viewer and r.active] + [(truth.ball_x, truth.ball_y)]
+    for x, y in points:
+        dx, dy = x - viewer.x, y - viewer.y
+        d = math.hypot(dx, dy)
+        if d < 4000.0 and abs(math.remainder(math.atan2(dy, dx) - gaze, 2 * math.pi)) < math.radians(35.0):
+            n += 1
+    return n
+
+
+def _record_match(out: str, seed: int, half_seconds: float) -> str:
+    """A short oracle match recorded into `out`; the path of its field log."""
+    r = subprocess.run([sys.executable, "-m", "tools.cli", "match", "--json", "--halves", "1", "--half-seconds", str(half_seconds),
+                        "--ready-seconds", "3", "--seed", str(seed), "--out", out, "--perception", "oracle", "--world-model", "simple"],
+                       capture_output=True, text=True)
+    if r.returncode not in (0, 3):
+        raise RuntimeError(r.stderr.strip().splitlines()[-1] if r.stderr.strip() else f"spl match: exit {r.returncode}")
+    return json.loads(r.stdout)["logs"]["field"]
+
+
+def match_views(field_log: str, frames: int, rng: np.random.Generator) -> list[tuple[object, str, int]]:
+    """`frames` crowded camera views of a recorded match (3 or more robots and ball in view), spread
+    evenly over its truth frames: (scene, camera, objects in view)."""
+    from field_server.rendering.scene import robot_calibration, robot_lighting, scene_from_ground_truth
+    from logs.reader import read_records
+
+    views = []
+    for _, frame in read_records(field_log, "truth"):
+        truth = frame.truth
+        for r in truth.robots:
+            if r.active and not r.penalized:
+                views.append((_in_view(truth, r), frame.tick, str(r.team), r.player, truth, str(r.camera)))
+    # crowded: at least 3 objects in view (or the most there are); spread evenly over the match
+    most = max((v[0] for v in views), default=0)
+    crowded = sorted((v for v in views if v[0] >= min(3, most)), key=lambda v: (v[1], v[2], v[3]))
+    step = max(1, len(crowded) // max(1, frames))
+    chosen = []
+    for n, _, team, player, truth, camera in crowded[::step][:max(1, frames)]:
+        scene = scene_from_ground_truth(truth, team, player, calibration=robot_calibration(rng), lighting=robot_lighting(rng))
+        chosen.append((scene, camera if camera in ("top", "bottom") else "top", n))
+    return chosen
+
+
 def run(argv: list[str]) -> dict:
     ap = argparse.ArgumentParser(prog="spl bench vision")
     ap.add_argument("--frames", type=int, default=40, help="rendered scenes (default 40)")
     ap.add_argument("--repeats", type=int, default=60, help="repetitions per timing (default 60)")
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--scenes", choices=("random", "match"), default="random",
+                    help="random scenes, or the most crowded views of a recorded match (default random)")
+    ap.add_argument("--log", default="", help="with --scenes match: the field.mcap to take views from (default: record a short match)")
+    ap.add_argument("--match-seconds", type=float, default=20.0, help="with --scenes match and no --log: the recorded half's length")
     args = ap.parse_args(argv)
+    if args.scenes == "match":
+        return run_match_scenes(args)
 
     from spl.camera import camera_in_ground
     from agent.vision.colortable import ColourTable
@@ -142,4 +207,55 @@ def run(argv: list[str]) -> dict:
                              "median_wall_with_labels": round(float(np.median(render_lab_wall)), 3),
                              "frames": len(render_wall)},
         "note": "ratios use CPU time (thread_time); the machine is shared, wall times vary run to run",
+    }
+
+
+def _frame_costs(pairs, renderer, pipeline, rng, repeats: int) -> dict:
+    """Render each (scene, camera) once per repeat and run the pipeline on it: CPU ms per frame."""
+    from spl.camera import camera_in_ground
+
+    render_cpu, pipe_cpu = [], []
+    for _ in range(max(1, repeats)):
+        for scene, camera in pairs:
+            c0 = time.thread_time()
+            yuyv, _ = renderer.render(scene, camera, rng, labels=False)
+            render_cpu.append((time.thread_time() - c0) * 1000.0)
+            frame = np.ascontiguousarray(yuyv.reshape(480, 1280))
+            v = scene.robots[scene.viewer]
+            cam = camera_in_ground(v.head_yaw, v.head_pitch, camera, v.torso_height)
+            c0 = time.thread_time()
+            pipeline.process(frame, cam)
+            pipe_cpu.append((time.thread_time() - c0) * 1000.0)
+    stat = lambda xs: {"median_cpu": round(float(np.median(xs)), 3), "p90_cpu": round(float(np.percentile(xs, 90)), 3), "frames": len(xs)}  # noqa: E731
+    return {"render_ms": stat(render_cpu), "pipeline_ms": stat(pipe_cpu)}
+
+
+def run_match_scenes(args) -> dict:
+    from agent.vision.colortable import ColourTable
+    from agent.vision.pipeline import VisionPipeline
+    from field_server.rendering.fast import FastRenderer
+    from field_server.rendering.scenarios import random_scene
+
+    rng = np.random.default_rng(args.seed)
+    renderer = FastRenderer()
+    pipeline = VisionPipeline(ColourTable.load())
+    with tempfile.TemporaryDirectory(prefix="spl-bench-vision-") as tmp:
+        log = args.log or _record_match(tmp, args.seed, args.match_seconds)
+        if os.path.isdir(log):
+            found = [os.path.join(d, "field.mcap") for d, _, names in os.walk(log) if "field.mcap" in names]
+            if not found:
+                raise SystemExit(f"spl bench vision: no field.mcap under {log}")
+            log = sorted(found)[0]
+        views = match_views(log, args.frames, rng)
+    repeats = max(1, args.repeats // 20)
+    pairs = [(scene, camera) for scene, camera, _ in views]
+    crowded = _frame_costs(pairs, renderer, pipeline, rng, repeats)
+    randoms = [random_scene(rng) for _ in range(max(1, args.frames))]
+    baseline = _frame_costs(randoms, renderer, pipeline, rng, repeats)
+    counts = [n for _, _, n in views]
+    return {
+        "match": {**crowded, "views": len(views), "objects_in_view": {"median": float(np.median(counts)), "min": int(min(counts)), "max": int(max(counts))},
+                  "log": args.log or "recorded (oracle, seed %d, %.0f s half)" % (args.seed, args.match_seconds)},
+        "random": baseline,
+        "note": "CPU time per frame (thread_time), render without the label map; the machine is shared",
     }
