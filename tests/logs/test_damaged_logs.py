@@ -7,51 +7,16 @@ import sys
 
 import pytest
 
-from agent.config import AgentConfig
-from agent.interfaces.log_view import AgentLog, LogPolicy
-from agent.memory.blocks import FrameInfo, GameState, GroundTruth, RobotIdentity, RobotState, SensorReadings, TeamInfo, TeamMessagesIn
-from agent.runtime import AgentRuntime
 from logs.reader import LogError, LogFile
-from logs.recorder import Recorder
-from spl.rules import initial_position
 
 TICKS = 600
 
 
-def _agent_log(path: str) -> int:
-    """A real agent log: an oracle agent run for TICKS ticks, logged as in a match (small chunks,
-    so that the file has many). Returns the number of messages written."""
-    identity = RobotIdentity(team="blue", player=3, team_number=1)
-    rec = Recorder(path, prefix="/blue/3", chunk_size=8 * 1024,
-                   metadata={"team": "blue", "player": 3, "seed": 1, "perception": "oracle", "world_model": "simple", "motion": "engine"})
-    sink = AgentLog(rec, identity, LogPolicy())
-    runtime = AgentRuntime(identity, AgentConfig(perception="oracle", world_model="simple"), seed=1, recorder=sink)
-    robots = [RobotState(team=t, player=p, x=x * 0.5, y=y * 0.5, theta=th)
-              for t, s in (("blue", 1), ("red", -1)) for p in (1, 2, 3, 4) for x, y, th in [initial_position(p, s)]]
-    mem = runtime.memory
-    mem.set(GameState(state="playing", kicking_team="blue", secs_remaining=500.0, sequence=3,
-                      teams=[TeamInfo(team="blue", team_number=1, goal_colour="blue", penalties=[0] * 4, secs_till_unpenalised=[0] * 4),
-                             TeamInfo(team="red", team_number=2, goal_colour="yellow", penalties=[0] * 4, secs_till_unpenalised=[0] * 4)]))
-    for tick in range(TICKS):
-        t = tick * 0.01
-        index = tick * 3 // 10
-        camera = tick == 0 or index != (tick - 1) * 3 // 10
-        mem.set(FrameInfo(tick=tick, sim_time=t, camera_frame=camera, camera_index=index))
-        mem.set(SensorReadings(odometry_x=tick * 1.5, joint_angles=[0.001 * tick] * 26))
-        if camera:
-            mem.set(TeamMessagesIn())
-            mem.set(GroundTruth(sim_time=t, ball_x=300.0 - tick, ball_y=150.0, ball_vx=-100.0, robots=robots))
-        runtime.step()
-        sink.frame_done(mem)
-    sink.close()
-    return rec.messages
-
-
 @pytest.fixture(scope="module")
-def logs(tmp_path_factory):
+def logs(tmp_path_factory, agent_log):
     d = tmp_path_factory.mktemp("damaged")
     good = d / "blue-3.mcap"
-    total = _agent_log(str(good))
+    total = agent_log(str(good), TICKS, chunk_size=8 * 1024)  # small chunks: the file has many
     data = good.read_bytes()
     (d / "truncated.mcap").write_bytes(data[: int(len(data) * 0.6)])
     log = LogFile(str(good)).scan()

@@ -22,6 +22,7 @@ import cv2
 import numpy as np
 
 from agent.motion.kick_engine import DEFAULT_MODEL_PATH, KickDistanceModel, KickGeometry, plan_kick
+from spl.kick_reach import KickReach
 
 DEFAULT_PATH = os.path.join(os.path.dirname(DEFAULT_MODEL_PATH), "kick_reach.json")
 X_RANGE = (30.0, 300.0)
@@ -55,10 +56,9 @@ def tabulate(model: KickDistanceModel, geometry: KickGeometry = KickGeometry()) 
     headings = list(np.arange(lo, hi + 1e-6, 5.0))
     if headings[-1] < hi - 1e-6:
         headings.append(hi)
-    depth = [depth_of(reachable_mask(math.radians(h), model, geometry, xs, ys), CELL) for h in headings]
-    return {"generated_by": "python -m tools.motion.kick_reach", "x0_mm": float(xs[0]), "y0_mm": float(ys[0]), "cell_mm": CELL,
-            "distances_mm": list(DISTANCES), "headings_deg": [round(float(h), 3) for h in headings],
-            "depth_mm": [[[round(float(v), 1) for v in row] for row in grid] for grid in depth]}
+    depth = np.array([depth_of(reachable_mask(math.radians(h), model, geometry, xs, ys), CELL) for h in headings])
+    reach = KickReach(float(xs[0]), float(ys[0]), CELL, np.radians(headings), depth, np.zeros((len(headings), 2)))
+    return {"generated_by": "python -m tools.motion.kick_reach", "distances_mm": list(DISTANCES), **reach.to_dict()}
 
 
 def main(argv: list[str] | None = None) -> int:
