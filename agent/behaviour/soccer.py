@@ -80,6 +80,8 @@ class Soccer:
     kicks: list[KickVerdict] = field(default_factory=list)
     kick_choice: str = ""
     kick_reason: str = ""
+    kickoff_wait: bool = False
+    """the opponents' kick-off: the ball is not in play yet, the centre circle is theirs"""
 
 
 # ======================================================================== motion helpers ===
@@ -300,9 +302,13 @@ class ApproachAndKick(Task):
         self.started = None
         self.dribble_since: float | None = None
         self.pause_until = -1.0
+        self.aim = 0.0
+        """rad, attack frame: the direction the approach faces"""
+        self.contest_side = 0.0
+        """+1 / -1: the side of the goal direction the approach aims past an opponent at the ball"""
 
     def state_vars(self):
-        return {"phase": self.phase}
+        return {"phase": self.phase, "aim": round(math.degrees(self.aim))}
 
     def step(self, ctx):
         s: Soccer = ctx.soccer
@@ -333,7 +339,7 @@ class ApproachAndKick(Task):
         a_theta = f.angle(pose.theta)
         region = KickRegion(p, opponents=s.opponents_a)
         kicks = kick_options(a_ball, a_theta, s.opponents_a, p, region)
-        aim = kicks[0].heading  # towards the large gap: the direction the approach faces
+        aim = self.aim = self._aim(s, region, a_ball, kicks[0].heading)
         dist = math.hypot(ball.rel_x, ball.rel_y)
         # the ball touching a walking robot for 3 s is ball holding: time the contact, whatever the
         # phase, and break it by standing still for a moment
@@ -359,6 +365,49 @@ class ApproachAndKick(Task):
             self.phase = "approach"
         self._approach(ctx, s, a_ball, a_robot, aim)
         return None
+
+    def _aim(self, s: Soccer, region: KickRegion, a_ball, goal_dir: float) -> float:
+        """The direction the approach faces (attack frame): towards the large gap, or, when an
+        opponent at the ball stands on that line, the nearest direction a medium kick passes it.
+
+        Two chasers that both come from behind the ball meet face to face, and every kick of either
+        then hits the other's legs; aiming past the opponent makes the approach arrive at an angle
+        to it. The side chosen is kept while it stays free, so the approach does not swing between
+        the two sides of the opponent."""
+        p = s.params
+        near = [o for o in s.opponents_a if math.hypot(o[0] - a_ball[0], o[1] - a_ball[1]) < p.contest_aim_distance]
+        if not near:
+            self.contest_side = 0.0
+            return goal_dir
+        contested = KickRegion(p, opponents=near)
+
+        def free(heading: float) -> bool:
+            # what a quick kick asks of its end: it scores, or stays on the field, out of the
+            # sideline strips, short of the goal line and away from the own goal
+            end = end_point(a_ball, heading, p.medium_distance)
+            if contested.blocked_by(a_ball, end) is not None:
+                return False
+            return region.scores(a_ball, end) or (abs(end[1]) <= region.field.half_width - p.edge_buffer and end[0] < region.goal_x
+                                                  and math.hypot(end[0] + region.goal_x, end[1]) > p.own_goal_radius)
+
+        if free(goal_dir):
+            self.contest_side = 0.0
+            return goal_dir
+        # the side of the opponent (nearest the ball) a heading passes on
+        ox, oy = min(near, key=lambda o: math.hypot(o[0] - a_ball[0], o[1] - a_ball[1]))
+        bearing = math.atan2(oy - a_ball[1], ox - a_ball[0])
+        step, widest = math.radians(p.contest_aim_step), math.radians(p.contest_aim_max)
+        n = int(widest / step + 1e-9)
+        candidates = [wrap_angle(goal_dir + sign * k * step) for k in range(1, n + 1) for sign in (1.0, -1.0)]
+        if self.contest_side:
+            # keep passing on the side chosen before while a heading there is free
+            candidates.sort(key=lambda h: math.copysign(1.0, wrap_angle(h - bearing)) != self.contest_side)
+        for heading in candidates:
+            if free(heading):
+                self.contest_side = math.copysign(1.0, wrap_angle(heading - bearing))
+                return heading
+        self.contest_side = 0.0
+        return goal_dir
 
     # ---- at the ball
     def _kick_or_align(self, ctx, s: Soccer, region: KickRegion, kicks, a_ball, a_theta, t) -> bool:
@@ -394,9 +443,18 @@ class ApproachAndKick(Task):
             if chosen is not None:
                 s.kick_reason = "quick kick: opponent at the ball"
         if chosen is None and timed_out:
-            short = next(k for k in kicks if k.name == "short_straight")
-            chosen = KickVerdict(short, end_point(a_ball, short.heading, short.distance), False, "fallback")
-            s.kick_reason = "approach timed out: the short kick"
+            # the short kick: straight, or to a side, one that keeps the ball on the field and away
+            # from the own goal, preferably where no opponent stands in the way; none such: circle on
+            half_width = region.field.half_width - 0.5 * p.edge_buffer
+            shorts = [(k, end_point(a_ball, k.heading, k.distance)) for k in kicks
+                      if k.name in ("short_straight", "short_leftward", "short_rightward")]
+            stays = [(k, end) for k, end in shorts if region.scores(a_ball, end) or (
+                abs(end[1]) <= half_width and end[0] < region.goal_x and math.hypot(end[0] + region.goal_x, end[1]) > p.own_goal_radius)]
+            free = [(k, end) for k, end in stays if region.blocked_by(a_ball, end) is None]
+            if free or stays:
+                short, end = (free or stays)[0]
+                chosen = KickVerdict(short, end, False, "fallback")
+                s.kick_reason = f"approach timed out: {short.name}"
         if chosen is None:
             # no valid kick from here: keep circling towards the goal direction
             return False
@@ -409,6 +467,16 @@ class ApproachAndKick(Task):
         else:
             leg = "left" if ball.rel_y >= 0.0 else "right"
         reach = s.reach
+        if ball.age > p.kick_ball_age:
+            # the ball at the feet is an old belief: stand and look before swinging at it
+            req.walk_vx = req.walk_vy = req.walk_omega = 0.0
+            s.kick_reason = f"ball not seen for {ball.age:.1f} s: looking before the kick"
+            return True
+        if math.hypot(ball.vx, ball.vy) > p.kick_ball_speed:
+            # a rolling ball is gone from the spot by the time the foot gets there
+            req.walk_vx = req.walk_vy = req.walk_omega = 0.0
+            s.kick_reason = f"ball rolling at {math.hypot(ball.vx, ball.vy):.0f} mm/s: waiting before the kick"
+            return True
         if reach.reachable(leg, rel_heading, ball.rel_x, ball.rel_y, p.kick_reach_margin):
             req.kick, req.kick_leg = True, leg
             req.kick_heading, req.kick_distance = rel_heading, chosen.kick.distance
@@ -528,6 +596,15 @@ class Chaser(Task):
             return SearchBall()
         s: Soccer = ctx.soccer
         a_ball = s.frame.point(ball.x, ball.y)
+        if s.kickoff_wait:
+            # the opponents' kick-off: wait outside the centre circle, on the own half, facing the ball
+            ax, ay = s.frame.point(ctx.pose.x, ctx.pose.y)
+            around = math.atan2(ay, ax)
+            if abs(around) < math.pi / 2:
+                around = math.copysign(math.pi / 2, around)
+            r = G.centre_circle_radius + s.params.kickoff_circle_margin
+            fx, fy = s.frame.field_point(r * math.cos(around), r * math.sin(around))
+            return GoToPosition(x=round(fx, -1), y=round(fy, -1), theta=round(s.frame.field_angle(around + math.pi), 1))
         if _in_own_penalty_area(a_ball, margin=0.0):
             # the keeper's ball: wait at the edge of the area (a field player in it is an illegal defender)
             ex = -G.half_length + G.penalty_area_depth + 250.0
@@ -657,6 +734,9 @@ class SoccerBehaviour(Module):
         self.root = PlaySoccer()
         self.head = ActiveHead()
         self.role = ""
+        self.playing_since = -1.0
+        """s: when the game state last turned to playing"""
+        self.state = ""
 
     def update(self) -> None:
         m = self.memory
@@ -671,6 +751,12 @@ class SoccerBehaviour(Module):
         ti = gs.team_info(ident.team)
         penalized = 0 < ident.player <= len(ti.penalties) and ti.penalties[ident.player - 1] != 0
         soccer = Soccer(params=p, frame=f, reach=self.reach)
+        if gs.state == "playing" and self.state != "playing":
+            self.playing_since = frame.sim_time
+        self.state = gs.state
+        soccer.kickoff_wait = (gs.state == "playing" and gs.kicking_team not in ("", ident.team)
+                               and frame.sim_time - self.playing_since < p.kickoff_wait
+                               and ball.valid and math.hypot(ball.x, ball.y) < p.kickoff_ball_moved)
         players, soccer.obstacles = self._team(m, ident, pose, frame.sim_time, f, penalized)
         opponents = [(o.x, o.y) for o in m.get(OpponentModel).opponents]
         soccer.opponents_a = [f.point(x, y) for x, y in opponents]

@@ -217,3 +217,134 @@ def test_near_the_ball_it_does_not_walk_into_an_opponent():
     m = memory(pose=(1000.0, 0.0, 0.0), ball=(1400.0, 0.0), opponents=[(1180.0, 0.0)])
     req, _ = run(m)
     assert req.walk_vx <= 1.0
+
+
+def _approach_aim(trace) -> float:
+    """deg, attack frame: the aim the ApproachAndKick line of the trace shows (a task's line shows
+    its state as the frame begins: the aim of the frame before)."""
+    line = next(line for line in trace.lines if "ApproachAndKick" in line)
+    return float(line.split("aim=")[1].split(")")[0].split(",")[0])
+
+
+def test_facing_an_opponent_at_the_ball_the_approach_aims_past_it():
+    # the opponent's chaser stands behind the ball on its line to the goal: a kick from behind the
+    # ball would hit its legs, so the approach faces a direction a medium kick passes it by
+    params = SoccerParams()
+    ball, opponent = (0.0, 0.0), (260.0, 0.0)
+    req, trace = run(memory(pose=(-900.0, 0.0, 0.0), ball=ball, opponents=[opponent]), frames=2)
+    aim = math.radians(_approach_aim(trace))
+    assert abs(aim) <= math.radians(params.contest_aim_max + 25.0)  # off the large gap (itself beside the opponent)
+    end = (params.medium_distance * math.cos(aim), params.medium_distance * math.sin(aim))
+    skip = params.opponent_ignore_near
+    start = (skip * math.cos(aim), skip * math.sin(aim))
+    from agent.behaviour.strategy import segment_distance
+    assert segment_distance(opponent, start, end) >= params.opponent_clearance - 1.0  # (the aim shown is rounded)
+    # with nobody at the ball the approach faces the goal
+    _, trace = run(memory(pose=(-900.0, 0.0, 0.0), ball=ball, opponents=[(1500.0, 900.0)]), frames=2)
+    assert _approach_aim(trace) == 0.0
+
+
+def test_the_side_it_aims_past_an_opponent_is_kept_while_that_side_stays_free():
+    m = memory(pose=(-900.0, 0.0, 0.0), ball=(0.0, 0.0), opponents=[(260.0, 40.0)])
+    ball_fusion, b = TeamBallFusion(m, np.random.default_rng(0)), soccer_behaviour(m)
+    aims = []
+    for y in (40.0, 40.0, 0.0, -40.0, -20.0, -20.0):  # the opponent sways across the line to the goal
+        m.set(OpponentModel(opponents=[TrackedRobot(x=260.0, y=y)]))
+        ball_fusion.update()
+        b.update()
+        aims.append(_approach_aim(m.get(BehaviourTrace)))
+    aims = aims[1:]  # the first frame's line shows the task's initial state
+    assert all(a != 0.0 for a in aims)
+    assert len({math.copysign(1.0, a) for a in aims}) == 1, aims
+
+
+def _kickoff_memory(kicking_team, t, ball=(0.0, 0.0)):
+    m = memory(pose=(-900.0, 300.0, 0.0), ball=ball, t=t)
+    gs = m.get(GameState)
+    gs.kicking_team = kicking_team
+    return m
+
+
+def test_at_the_opponents_kick_off_the_chaser_waits_outside_the_centre_circle_until_the_ball_is_in_play():
+    params = SoccerParams()
+    m = _kickoff_memory("red", t=10.0)
+    ball, b = TeamBallFusion(m, np.random.default_rng(0)), soccer_behaviour(m)
+
+    def frame(t, ball_at=(0.0, 0.0)):
+        m.set(FrameInfo(tick=int(t * 100), sim_time=t, camera_frame=True))
+        rx, ry = to_relative((-900.0, 300.0, 0.0), *ball_at)
+        m.set(BallModel(x=ball_at[0], y=ball_at[1], rel_x=rx, rel_y=ry, age=0.1, valid=True))
+        ball.update()
+        b.update()
+        return m.get(BehaviourTrace)
+
+    frame(10.0)
+    trace = frame(10.1)
+    goto = next(line for line in trace.lines if "GoToPosition" in line)
+    x = float(goto.split("x=")[1].split(",")[0])
+    y = float(goto.split("y=")[1].split(",")[0])
+    from spl.field import SPL_2011
+    assert math.hypot(x, y) >= SPL_2011.centre_circle_radius + params.kickoff_circle_margin - 10.0 and x < 0.0
+    assert not any("ApproachAndKick" in line for line in trace.lines)
+    # the ball touched (moved from the centre mark): it is in play
+    frame(12.0, ball_at=(300.0, 0.0))
+    assert any("ApproachAndKick" in line for line in frame(12.1, ball_at=(300.0, 0.0)).lines)
+    # ten seconds after the state turned playing the ball is in play even untouched
+    assert not any("ApproachAndKick" in line for line in frame(19.0).lines)
+    frame(20.2)
+    assert any("ApproachAndKick" in line for line in frame(20.3).lines)
+
+
+def test_at_its_own_kick_off_the_chaser_goes_for_the_ball():
+    m = _kickoff_memory("blue", t=10.0)
+    _, trace = run(m, frames=2)
+    assert any("ApproachAndKick" in line for line in trace.lines)
+
+
+def test_when_the_approach_times_out_the_short_kick_goes_where_no_opponent_stands():
+    # at the sideline with the goal-ward kicks blocked, nothing is valid; an opponent 0.9 m ahead
+    # (too far for a quick kick) stands in the straight short kick's way: the timed-out fallback
+    # kicks short to the side instead of into it
+    params = SoccerParams(dribble_max_turn=0.0)  # no dribble line either
+    pose, ball_at = (-175.0, -1660.0, 0.0), (0.0, -1600.0)  # (not touching: no ball-holding pause)
+    opponents = [(900.0, -1600.0), (2000.0, -445.0), (2000.0, -900.0), (1515.0, -725.0)]
+    m = memory(pose=pose, ball=ball_at, opponents=opponents, t=10.0)
+    ball, b = TeamBallFusion(m, np.random.default_rng(0)), soccer_behaviour(m, params)
+    requests = []
+    for t in (10.0, 10.1, 13.2, 13.3):
+        m.set(FrameInfo(tick=int(t * 100), sim_time=t, camera_frame=True))
+        ball.update()
+        b.update()
+        requests.append((m.get(MotionRequest), m.get(BehaviourTrace)))
+    early, trace_early = requests[1]
+    assert not early.kick and all(not k.valid for k in trace_early.kicks)
+    late = [(req, tr) for req, tr in requests[2:] if req.kick]
+    assert late, [tr.kick_reason for _, tr in requests]
+    req, trace = late[0]
+    assert trace.kick_choice == "short_leftward" and "approach timed out" in trace.kick_reason
+    assert req.kick_heading == pytest.approx(math.radians(params.side_heading), abs=1e-6)
+
+
+def test_a_timed_out_approach_facing_the_sideline_does_not_kick_the_ball_out():
+    pose = (60.0, -1425.0, -math.pi / 2)  # facing the sideline, the ball 175 mm in front, 400 mm from the line
+    m = memory(pose=pose, ball=(0.0, -1600.0), t=10.0)
+    ball, b = TeamBallFusion(m, np.random.default_rng(0)), soccer_behaviour(m)
+    kicks = []
+    for t in (10.0, 10.1, 13.2, 13.3, 13.4):
+        m.set(FrameInfo(tick=int(t * 100), sim_time=t, camera_frame=True))
+        ball.update()
+        b.update()
+        kicks.append(m.get(MotionRequest).kick)
+    assert not any(kicks)
+
+
+def test_it_does_not_swing_at_a_rolling_ball_or_at_one_it_has_not_seen_lately():
+    pose, at = (1000.0, -60.0, 0.0), (1165.0, 0.0)
+    rolling = memory(pose=pose, ball=at)
+    rolling.get(BallModel).vx = 400.0
+    req, trace = run(rolling)
+    assert not req.kick and "rolling" in trace.kick_reason
+    req, trace = run(memory(pose=pose, ball=at, ball_age=1.0))
+    assert not req.kick and "not seen" in trace.kick_reason
+    req, _ = run(memory(pose=pose, ball=at))
+    assert req.kick
