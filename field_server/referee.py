@@ -358,7 +358,11 @@ class PenaltyReferee:
         held = self._held["player_pushing"]
         calls = []
         pairs = [(a, b) for a in live for b in live if a != b and live[a].team != live[b].team]
+        # a pair out of contact with no contact or push held: both timers stay unset and nothing is called
+        idle_pairs_quiet = pp.pushed_over_seconds > 0.0
         for a, b in pairs:
+            if idle_pairs_quiet and (a, b) not in touching and (a, b) not in contact.since and (a, b) not in held.since:
+                continue
             ra, rb = live[a], live[b]
             in_contact = contact.update((a, b), (a, b) in touching, t) >= 0.0
             dx, dy = rb.x - ra.x, rb.y - ra.y

@@ -47,21 +47,40 @@ class Assignment:
 
 def time_to_ball(p: Player, ball: tuple[float, float], opponents: Sequence[tuple[float, float]], params: SoccerParams) -> float:
     """s: the estimated time for `p` to reach the ball ready to kick towards the opponent goal."""
-    bx, by = ball
-    aim = math.atan2(-by, SPL_2011.half_length - bx)
-    ax, ay = bx - params.approach_distance * math.cos(aim), by - params.approach_distance * math.sin(aim)
-    d = math.hypot(ax - p.x, ay - p.y)
-    turn = abs(wrap_angle(math.atan2(by - p.y, bx - p.x) - p.theta)) if d > 1.0 else 0.0
-    t = d / max(params.walk_speed, 1.0) + math.degrees(turn) / max(params.turn_speed, 1.0)
-    if p.x > bx + 100.0:
-        # on the goal side of the ball: it must walk around it first
-        t += params.wrong_side_time * min(1.0, (p.x - bx) / 600.0)
-    if p.fallen:
-        t += params.fallen_time
-    mine = math.hypot(bx - p.x, by - p.y)
-    if any(math.hypot(bx - ox, by - oy) < mine for ox, oy in opponents):
-        t += params.opponent_near_time
-    return t
+    return _BallApproach(ball, opponents, params).time(p)
+
+
+class _BallApproach:
+    """What `time_to_ball` computes once per ball for every player: the point behind the ball on
+    the line to the goal and the nearest opponent's distance to the ball."""
+
+    __slots__ = ("bx", "by", "ax", "ay", "nearest_opponent", "params")
+
+    def __init__(self, ball: tuple[float, float], opponents: Sequence[tuple[float, float]], params: SoccerParams) -> None:
+        bx, by = ball
+        aim = math.atan2(-by, SPL_2011.half_length - bx)
+        self.bx, self.by = bx, by
+        self.ax, self.ay = bx - params.approach_distance * math.cos(aim), by - params.approach_distance * math.sin(aim)
+        hypot = math.hypot
+        self.nearest_opponent = min((hypot(bx - ox, by - oy) for ox, oy in opponents), default=math.inf)
+        self.params = params
+
+    def time(self, p: Player) -> float:
+        params = self.params
+        bx, by = self.bx, self.by
+        px, py = p.x, p.y
+        d = math.hypot(self.ax - px, self.ay - py)
+        turn = abs(wrap_angle(math.atan2(by - py, bx - px) - p.theta)) if d > 1.0 else 0.0
+        t = d / max(params.walk_speed, 1.0) + math.degrees(turn) / max(params.turn_speed, 1.0)
+        if px > bx + 100.0:
+            # on the goal side of the ball: it must walk around it first
+            t += params.wrong_side_time * min(1.0, (px - bx) / 600.0)
+        if p.fallen:
+            t += params.fallen_time
+        # an opponent nearer the ball than this player
+        if self.nearest_opponent < math.hypot(bx - px, by - py):
+            t += params.opponent_near_time
+        return t
 
 
 def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, opponents: Sequence[tuple[float, float]],
@@ -82,7 +101,8 @@ def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, op
         for p, r in zip(sorted(rest, key=lambda p: p.x), (DEFENDER, SUPPORTER)):
             roles[p.player] = r
         return Assignment(roles, {}, "no team ball: lowest number chases")
-    times = {p.player: time_to_ball(p, ball, opponents, params) for p in field_players}
+    approach = _BallApproach(ball, opponents, params)
+    times = {p.player: approach.time(p) for p in field_players}
     claimers = {p.player for p in field_players if p.claimed == CHASER}
     adjusted = {n: t - (params.chaser_hysteresis if n in claimers else 0.0) for n, t in times.items()}
     chaser = min(field_players, key=lambda p: (round(adjusted[p.player], 6), p.player))

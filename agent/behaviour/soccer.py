@@ -125,13 +125,17 @@ def _avoid(ctx: Context, vx: float, vy: float, teammates_only: bool = False) -> 
     s: Soccer = ctx.soccer
     p = s.params
     pose = ctx.pose
-    me = (pose.x, pose.y, pose.theta)
+    px, py = pose.x, pose.y
+    c, sn = math.cos(pose.theta), math.sin(pose.theta)  # `to_relative`, written out
+    avoid_radius, yield_radius = p.avoid_radius, p.yield_distance
+    yields = s.role != R.CHASER
     for o in s.obstacles:
         if teammates_only and not o.teammate:
             continue
-        ox, oy = to_relative(me, o.x, o.y)
+        dx, dy = o.x - px, o.y - py
+        ox, oy = c * dx + sn * dy, -sn * dx + c * dy
         d = math.hypot(ox, oy)
-        radius = p.yield_distance if (o.chasing and s.role != R.CHASER) else p.avoid_radius
+        radius = yield_radius if (o.chasing and yields) else avoid_radius
         if d >= radius or d < 1.0:
             continue
         push = p.avoid_gain * (radius - d) / radius
@@ -676,10 +680,15 @@ class SoccerBehaviour(Module):
         soccer.opponents_a = [f.point(x, y) for x, y in opponents]
         me_pose = (pose.x, pose.y, pose.theta)
         soccer.obstacles += [Obstacle(x, y) for x, y in opponents]
+        obstacles = soccer.obstacles
+        hypot = math.hypot
         for r in m.get(RobotPercept).robots:
             x, y = to_field(me_pose, r.rel_x, r.rel_y)
-            if not any(math.hypot(x - o.x, y - o.y) < 400.0 for o in soccer.obstacles):
-                soccer.obstacles.append(Obstacle(x, y))
+            for o in obstacles:
+                if hypot(x - o.x, y - o.y) < 400.0:
+                    break
+            else:
+                obstacles.append(Obstacle(x, y))
         a_ball = f.point(ball.x, ball.y) if ball.valid else None
         assignment = R.assign_roles(players, a_ball, soccer.opponents_a, p)
         self.role = "" if penalized else assignment.roles.get(ident.player, R.DEFENDER)
@@ -693,7 +702,7 @@ class SoccerBehaviour(Module):
         m.set(BehaviourTrace(
             lines=ctx.trace, role=self.role, role_reason=assignment.reason, ball_source=src,
             kicks=[KickOption(name=v.kick.name, distance=v.kick.distance, heading=f.field_angle(v.kick.heading),
-                              end_x=f.field_point(*v.end)[0], end_y=f.field_point(*v.end)[1], valid=v.valid, reason=v.reason)
+                              end_x=f.sign * v.end[0], end_y=f.sign * v.end[1], valid=v.valid, reason=v.reason)
                    for v in soccer.kicks],
             kick_choice=soccer.kick_choice, kick_reason=soccer.kick_reason,
         ))

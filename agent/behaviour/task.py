@@ -37,20 +37,29 @@ class Task:
 
     def run(self, ctx: "Context", depth: int = 0) -> None:
         self.frames += 1
-        if type(self).state_vars is Task.state_vars and type(self).name is Task.name and "frames" not in self.params:
+        cls = type(self)
+        default = _DEFAULT_STATE.get(cls)
+        if default is None:
+            default = _DEFAULT_STATE[cls] = cls.state_vars is Task.state_vars and cls.name is Task.name
+        if default and "frames" not in self.params:
             # the default state: the parameters (fixed for the task's life), then the frame count
             head = self._trace_head
             if head is None or head[0] != depth:
                 params = _fmt(self.params)
-                head = self._trace_head = (depth, "  " * depth + type(self).__name__ + (params[:-1] + ", " if params else " (") + "frames=")
+                head = self._trace_head = (depth, "  " * depth + cls.__name__ + (params[:-1] + ", " if params else " (") + "frames=")
             ctx.trace.append(f"{head[1]}{self.frames})")
         else:
             ctx.trace.append("  " * depth + self.name + _fmt(self.state_vars()))
         nxt = self.step(ctx)
-        if nxt is not None and (self.subtask is None or type(nxt) is not type(self.subtask) or nxt.params != self.subtask.params):
-            self.subtask = nxt
-        if self.subtask is not None:
-            self.subtask.run(ctx, depth + 1)
+        sub = self.subtask
+        if nxt is not None and (sub is None or type(nxt) is not type(sub) or nxt.params != sub.params):
+            self.subtask = sub = nxt
+        if sub is not None:
+            sub.run(ctx, depth + 1)
+
+
+_DEFAULT_STATE: dict[type, bool] = {}
+"""Per task class: whether it shows the default state (`Task.state_vars` and `Task.name` not overridden)."""
 
 
 def _fmt(v: dict[str, Any]) -> str:
