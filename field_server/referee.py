@@ -461,9 +461,14 @@ class PenaltyReferee:
         pp = self.params.request_for_pickup
         calls = []
         t = obs.sim_time
+        falls_seen, fall_times = self._falls_seen, self._fall_times
+        quiet = pp.falls > 0  # no recent fall and none new: nothing changes, nothing is called
         for k, r in live.items():
-            seen = self._falls_seen.get(k, r.falls)
-            times = self._fall_times.setdefault(k, [])
+            seen = falls_seen.get(k, r.falls)
+            if quiet and seen == r.falls and not fall_times.get(k):
+                falls_seen[k] = seen
+                continue
+            times = fall_times.setdefault(k, [])
             times.extend([t] * max(0, r.falls - seen))
             self._falls_seen[k] = r.falls
             times[:] = [x for x in times if t - x <= pp.window_seconds]

@@ -62,7 +62,12 @@ class _BallApproach:
         self.bx, self.by = bx, by
         self.ax, self.ay = bx - params.approach_distance * math.cos(aim), by - params.approach_distance * math.sin(aim)
         hypot = math.hypot
-        self.nearest_opponent = min((hypot(bx - ox, by - oy) for ox, oy in opponents), default=math.inf)
+        nearest = math.inf
+        for ox, oy in opponents:
+            d = hypot(bx - ox, by - oy)
+            if d < nearest:
+                nearest = d
+        self.nearest_opponent = nearest
         self.params = params
 
     def time(self, p: Player) -> float:

@@ -57,6 +57,9 @@ class Verdict:
     reason: str = ""
 
 
+_VALID = Verdict(True)
+
+
 class KickRegion:
     """The valid kick region for the ball at `start` (attack frame)."""
 
@@ -68,12 +71,14 @@ class KickRegion:
         self.post_y = field.goal_width / 2.0
         self.mouth_y = self.post_y - params.inside_post_buffer
         self.opponents = list(opponents)
+        self._post_slope = math.tan(math.radians(params.post_angle))
+        self._opening_slope = math.tan(math.radians(params.opening_angle))
 
     # ---------------------------------------------------------------- region shape
     def funnel_half_width(self, x: float) -> float:
         """Half width of the funnel at attack-frame x: the inside-post line opened by Post Angle,
         capped by the sideline strips."""
-        w = self.mouth_y + max(0.0, self.goal_x - x) * math.tan(math.radians(self.p.post_angle))
+        w = self.mouth_y + max(0.0, self.goal_x - x) * self._post_slope
         return min(w, self.field.half_width - self.p.edge_buffer)
 
     def in_shooting_radius(self, start: tuple[float, float]) -> bool:
@@ -95,7 +100,7 @@ class KickRegion:
         """Whether `end` is in the region for a ball at `start`, ignoring opponents."""
         p, f = self.p, self.field
         if self.scores(start, end):
-            return Verdict(True)
+            return _VALID
         if self.in_shooting_radius(start):
             return Verdict(False, "inside the shooting radius only a goal is valid")
         ex, ey = end
@@ -106,13 +111,13 @@ class KickRegion:
         if abs(ey) > f.half_width - p.edge_buffer:
             return Verdict(False, "into the sideline strip")
         if self.in_corner(start) and ex >= self.goal_x - p.corner_area_depth and abs(ey) <= self.post_y:
-            return Verdict(True)
+            return _VALID
         dx, dy = ex - start[0], ey - start[1]
-        if dx <= 0.0 or dx < abs(dy) * math.tan(math.radians(p.opening_angle)):
+        if dx <= 0.0 or dx < abs(dy) * self._opening_slope:
             return Verdict(False, "not forward enough (opening angle)")
         if abs(ey) > self.funnel_half_width(ex):
             return Verdict(False, "outside the funnel towards the goal")
-        return Verdict(True)
+        return _VALID
 
     def blocked_by(self, start: tuple[float, float], end: tuple[float, float]) -> tuple[float, float] | None:
         """The first opponent the path passes, or stops, within the clearance of. The first
@@ -236,9 +241,13 @@ def evaluate_kicks(start: tuple[float, float], kicks: Sequence[Kick], heading_er
     out = []
     for k in kicks:
         # the two extremes, and the intended line between them (an opponent can stand between the extremes)
-        checks = [region.check(start, end_point(start, k.heading + e, k.distance)) for e in (heading_error, -heading_error, 0.0)]
-        ok = all(c.valid for c in checks)
-        reason = "" if ok else next(c.reason for c in checks if not c.valid)
+        # checked in order up to the first invalid one (the checks are pure: the rest cannot change the verdict)
+        ok, reason = True, ""
+        for e in (heading_error, -heading_error, 0.0):
+            c = region.check(start, end_point(start, k.heading + e, k.distance))
+            if not c.valid:
+                ok, reason = False, c.reason
+                break
         out.append(KickVerdict(k, end_point(start, k.heading, k.distance), ok, reason))
         if ok and stop_at_first:
             break

@@ -63,21 +63,26 @@ class HeadlessInterface:
         """One tick; returns a new motion command when the modules ran, else None (keep the last one)."""
         mem = self.memory
         team = self.team
+        if not camera_frame and not self.runs_every_tick:
+            # between camera frames with no motion-thread modules: the team messages alone
+            if team is not None:
+                if team.due_by(tick):
+                    self._receive(tick, sim_time, False)
+                if team.policy.may_send_at(sim_time) and mem.has(TeamMessageOut):
+                    self.team_events += len(team.send(mem.get(TeamMessageOut), tick, sim_time))
+            return None
         if team is not None and (camera_frame or team.due_by(tick)):
             self._receive(tick, sim_time, camera_frame)
-        ran = False
-        if camera_frame or self.runs_every_tick:
-            mem.set(FrameInfo(tick=tick, sim_time=sim_time, camera_frame=camera_frame, camera_index=camera_index))
-            mem.set(sensors())
-            if camera_frame and self.needs_truth and truth is not None:
-                mem.set(truth)
-            self.runtime.step()
-            cmd = mem.get(MotionCommand)
-            cmd.tick = tick
-            self.command = cmd
-            ran = True
-            if camera_frame:
-                self.frames += 1
+        mem.set(FrameInfo(tick=tick, sim_time=sim_time, camera_frame=camera_frame, camera_index=camera_index))
+        mem.set(sensors())
+        if camera_frame and self.needs_truth and truth is not None:
+            mem.set(truth)
+        self.runtime.step()
+        cmd = mem.get(MotionCommand)
+        cmd.tick = tick
+        self.command = cmd
+        if camera_frame:
+            self.frames += 1
         if team is not None and team.policy.may_send_at(sim_time) and mem.has(TeamMessageOut):
             self.team_events += len(team.send(mem.get(TeamMessageOut), tick, sim_time))
-        return self.command if ran else None
+        return cmd

@@ -35,7 +35,7 @@ from agent.interfaces.headless import HeadlessInterface
 from agent.memory.blocks import RobotIdentity
 from agent.runtime import AgentRuntime
 from field_server.body_model import TICK_SECONDS, WalkNoise, camera_due
-from field_server.light_world import KickOutcome, LightSettings, LightWorld
+from field_server.light_world import KickOutcome, LightRobot, LightSettings, LightWorld
 from field_server.officiating import Officials
 from field_server.referee import RefereeParams
 from gamecontroller.state_machine import GameController, MatchRules
@@ -130,6 +130,8 @@ class Robot:
     endpoint: LocalTeamEndpoint | None
     sensors: Callable
     """The robot's sensor readings from the world, when asked."""
+    body: LightRobot
+    """The robot in the light world."""
 
 
 class HeadlessGame:
@@ -180,7 +182,8 @@ class HeadlessGame:
                 # every receiver computes the fates that decide what it gets, as in a match
                 endpoint = LocalTeamEndpoint(self.air, self.match_id, team, player, radio=radio, policy=make_policy(s.team_policy),
                                              teammates=mates, sender_fates=False)
-            self.robots.append(Robot(key, team, player, HeadlessInterface(runtime, endpoint), endpoint, functools.partial(self.world.sensors, key)))
+            self.robots.append(Robot(key, team, player, HeadlessInterface(runtime, endpoint), endpoint, functools.partial(self.world.sensors, key),
+                                     self.world.robots[key]))
         self.tick = 0
         self.events_pending: list[RefereeEvent] = []
         self.game_over = False
@@ -263,12 +266,12 @@ class HeadlessGame:
         cam, idx = camera_due(tick)
         truth = w.truth() if cam else None
         game = self.game_for_agents
+        sequence = game.sequence
         for r in self.robots:
-            body = w.robots[r.key]
-            if not body.active:
+            if not r.body.active:
                 continue
             iface = r.interface
-            if iface.game_sequence != game.sequence:
+            if iface.game_sequence != sequence:
                 iface.set_game_state(game, tick)
             cmd = iface.tick(tick, t, cam, idx, r.sensors, truth)
             if cmd is not None:
