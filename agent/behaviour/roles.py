@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from operator import attrgetter
 from typing import Sequence
 
 from agent.behaviour.parameters import SoccerParams
@@ -88,15 +89,29 @@ class _BallApproach:
         return t
 
 
+_number = attrgetter("player")
+
+
+def _fastest(field_players: Sequence[Player], adjusted: dict[int, float]) -> Player:
+    """The player with the least adjusted time rounded to the microsecond, ties to the lower number
+    (the first in `field_players`, sorted by number). Rounding is needed only between times within
+    2 us of the least: a time farther above it rounds higher."""
+    values = [adjusted[p.player] for p in field_players]
+    least = min(values)
+    near = [p for p, v in zip(field_players, values) if v - least < 2e-6]
+    if len(near) == 1 and all(map(math.isfinite, values)):
+        return near[0]
+    return min(field_players, key=lambda p: (round(adjusted[p.player], 6), p.player))
+
+
 def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, opponents: Sequence[tuple[float, float]],
                  params: SoccerParams) -> Assignment:
     """Roles for every present player (absent and penalized players get none)."""
     present = [p for p in players if not p.penalized and p.silent <= params.teammate_timeout]
     roles: dict[int, str] = {}
-    keeper = next((p for p in present if p.player == 1), None)
-    if keeper is not None:
+    if any(p.player == 1 for p in present):
         roles[1] = KEEPER
-    field_players = sorted((p for p in present if p.player != 1), key=lambda p: p.player)
+    field_players = sorted([p for p in present if p.player != 1], key=_number)
     if not field_players:
         return Assignment(roles, {}, "no field player present")
     if ball is None:
@@ -110,7 +125,7 @@ def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, op
     times = {p.player: approach.time(p) for p in field_players}
     claimers = {p.player for p in field_players if p.claimed == CHASER}
     adjusted = {n: t - (params.chaser_hysteresis if n in claimers else 0.0) for n, t in times.items()}
-    chaser = min(field_players, key=lambda p: (round(adjusted[p.player], 6), p.player))
+    chaser = _fastest(field_players, adjusted)
     roles[chaser.player] = CHASER
     rest = [p for p in field_players if p is not chaser]
     if len(rest) == 1:
