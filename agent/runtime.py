@@ -88,7 +88,10 @@ class AgentRuntime:
     def step(self) -> None:
         """Run one tick: cognition modules on camera frames, motion modules always; log what was written."""
         frame = self.memory.get(FrameInfo)
-        self.scheduler.run_frame(frame.camera_frame)
+        scheduler = self.scheduler
+        if frame.camera_frame:
+            scheduler.run_cognition()
+        scheduler.run_motion()
         self.frames += 1
         if self.recorder is not None:
             t = frame.sim_time

@@ -330,8 +330,10 @@ class LightWorld:
 
     def _balance(self, robots: list[LightRobot], dt: float) -> None:
         rule = self.settings.balance
+        # no push and nothing accumulated: the load stays 0 and nobody falls (`accumulate` with force 0)
+        idle = rule.force >= 0.0 and rule.load > 0.0 and rule.recovery >= 0.0
         for r in robots:
-            if r.fallen:
+            if r.fallen or (idle and r.push == 0.0 and r.push_load == 0.0):
                 continue
             r.push_load, falls = rule.accumulate(r.push_load, r.push, dt)
             if falls:

@@ -348,6 +348,9 @@ class PlaySoccer(Task):
         return Stand(mode=state)
 
 
+_ROLE_NAMES = {1: "keeper", 4: "striker"}
+
+
 class BasicSoccerBehaviour(Module):
     """Behaviour provider: the task hierarchy above, plus head control in parallel."""
 
@@ -376,5 +379,5 @@ class BasicSoccerBehaviour(Module):
         self.root.run(ctx)
         self.head.run(ctx)
         m.set(ctx.request)
-        role = {1: "keeper", 4: "striker"}.get(ident.player, "defender")
+        role = _ROLE_NAMES.get(ident.player, "defender")
         m.set(BehaviourTrace(lines=ctx.trace, role=role))
