@@ -155,7 +155,10 @@ class TeamEndpoint:
     def arrive(self, key: str, data: bytes) -> None:
         """Bytes published on `key` reached this robot (the transport calls this; thread-safe)."""
         self._inbox.append((key, data))
-        self._arrival.set()
+        # already set: no waiter to wake. A `wait_for` clearing it after this check drains the inbox
+        # after the clear, so it still finds this message
+        if not self._arrival.is_set():
+            self._arrival.set()
 
     def due_by(self, tick: int) -> bool:
         """Whether `receive(tick, ...)` has a message (or a drop) to hand over."""

@@ -713,13 +713,13 @@ class SoccerBehaviour(Module):
         players = [R.Player(ident.player, ax, ay, f.angle(pose.theta), fallen=m.get(SensorReadings).fallen,
                             penalized=penalized, claimed=self.role)]
         obstacles = []
+        me, sign, angle, timeout = ident.player, f.sign, f.angle, self.params.teammate_timeout
         for msg in m.get(TeamMessagesIn).latest:
-            if msg.player == ident.player:
+            if msg.player == me:
                 continue
             silent = max(0.0, now - msg.sent_time)
-            px, py = f.point(msg.x, msg.y)
-            players.append(R.Player(msg.player, px, py, f.angle(msg.theta), fallen=msg.fallen, penalized=msg.penalized,
-                                    claimed=msg.role, silent=silent))
-            if silent <= self.params.teammate_timeout and not msg.penalized:
-                obstacles.append(Obstacle(msg.x, msg.y, teammate=True, chasing=msg.role == R.CHASER))
+            # (number, attack-frame x, y, theta, fallen, penalized, claimed role, silent)
+            players.append(R.Player(msg.player, sign * msg.x, sign * msg.y, angle(msg.theta), msg.fallen, msg.penalized, msg.role, silent))
+            if silent <= timeout and not msg.penalized:
+                obstacles.append(Obstacle(msg.x, msg.y, True, msg.role == R.CHASER))
         return players, obstacles
