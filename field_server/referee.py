@@ -358,7 +358,11 @@ class PenaltyReferee:
         held = self._held["player_pushing"]
         calls = []
         pairs = [(a, b) for a in live for b in live if a != b and live[a].team != live[b].team]
+        # a pair out of contact with no contact or push held: both timers stay unset and nothing is called
+        idle_pairs_quiet = pp.pushed_over_seconds > 0.0
         for a, b in pairs:
+            if idle_pairs_quiet and (a, b) not in touching and (a, b) not in contact.since and (a, b) not in held.since:
+                continue
             ra, rb = live[a], live[b]
             in_contact = contact.update((a, b), (a, b) in touching, t) >= 0.0
             dx, dy = rb.x - ra.x, rb.y - ra.y
@@ -457,9 +461,14 @@ class PenaltyReferee:
         pp = self.params.request_for_pickup
         calls = []
         t = obs.sim_time
+        falls_seen, fall_times = self._falls_seen, self._fall_times
+        quiet = pp.falls > 0  # no recent fall and none new: nothing changes, nothing is called
         for k, r in live.items():
-            seen = self._falls_seen.get(k, r.falls)
-            times = self._fall_times.setdefault(k, [])
+            seen = falls_seen.get(k, r.falls)
+            if quiet and seen == r.falls and not fall_times.get(k):
+                falls_seen[k] = seen
+                continue
+            times = fall_times.setdefault(k, [])
             times.extend([t] * max(0, r.falls - seen))
             self._falls_seen[k] = r.falls
             times[:] = [x for x in times if t - x <= pp.window_seconds]

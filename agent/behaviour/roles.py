@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from operator import attrgetter
 from typing import Sequence
 
 from agent.behaviour.parameters import SoccerParams
@@ -47,21 +48,60 @@ class Assignment:
 
 def time_to_ball(p: Player, ball: tuple[float, float], opponents: Sequence[tuple[float, float]], params: SoccerParams) -> float:
     """s: the estimated time for `p` to reach the ball ready to kick towards the opponent goal."""
-    bx, by = ball
-    aim = math.atan2(-by, SPL_2011.half_length - bx)
-    ax, ay = bx - params.approach_distance * math.cos(aim), by - params.approach_distance * math.sin(aim)
-    d = math.hypot(ax - p.x, ay - p.y)
-    turn = abs(wrap_angle(math.atan2(by - p.y, bx - p.x) - p.theta)) if d > 1.0 else 0.0
-    t = d / max(params.walk_speed, 1.0) + math.degrees(turn) / max(params.turn_speed, 1.0)
-    if p.x > bx + 100.0:
-        # on the goal side of the ball: it must walk around it first
-        t += params.wrong_side_time * min(1.0, (p.x - bx) / 600.0)
-    if p.fallen:
-        t += params.fallen_time
-    mine = math.hypot(bx - p.x, by - p.y)
-    if any(math.hypot(bx - ox, by - oy) < mine for ox, oy in opponents):
-        t += params.opponent_near_time
-    return t
+    return _BallApproach(ball, opponents, params).time(p)
+
+
+class _BallApproach:
+    """What `time_to_ball` computes once per ball for every player: the point behind the ball on
+    the line to the goal and the nearest opponent's distance to the ball."""
+
+    __slots__ = ("bx", "by", "ax", "ay", "nearest_opponent", "params")
+
+    def __init__(self, ball: tuple[float, float], opponents: Sequence[tuple[float, float]], params: SoccerParams) -> None:
+        bx, by = ball
+        aim = math.atan2(-by, SPL_2011.half_length - bx)
+        self.bx, self.by = bx, by
+        self.ax, self.ay = bx - params.approach_distance * math.cos(aim), by - params.approach_distance * math.sin(aim)
+        hypot = math.hypot
+        nearest = math.inf
+        for ox, oy in opponents:
+            d = hypot(bx - ox, by - oy)
+            if d < nearest:
+                nearest = d
+        self.nearest_opponent = nearest
+        self.params = params
+
+    def time(self, p: Player) -> float:
+        params = self.params
+        bx, by = self.bx, self.by
+        px, py = p.x, p.y
+        d = math.hypot(self.ax - px, self.ay - py)
+        turn = abs(wrap_angle(math.atan2(by - py, bx - px) - p.theta)) if d > 1.0 else 0.0
+        t = d / max(params.walk_speed, 1.0) + math.degrees(turn) / max(params.turn_speed, 1.0)
+        if px > bx + 100.0:
+            # on the goal side of the ball: it must walk around it first
+            t += params.wrong_side_time * min(1.0, (px - bx) / 600.0)
+        if p.fallen:
+            t += params.fallen_time
+        # an opponent nearer the ball than this player
+        if self.nearest_opponent < math.hypot(bx - px, by - py):
+            t += params.opponent_near_time
+        return t
+
+
+_number = attrgetter("player")
+
+
+def _fastest(field_players: Sequence[Player], adjusted: dict[int, float]) -> Player:
+    """The player with the least adjusted time rounded to the microsecond, ties to the lower number
+    (the first in `field_players`, sorted by number). Rounding is needed only between times within
+    2 us of the least: a time farther above it rounds higher."""
+    values = [adjusted[p.player] for p in field_players]
+    least = min(values)
+    near = [p for p, v in zip(field_players, values) if v - least < 2e-6]
+    if len(near) == 1 and all(map(math.isfinite, values)):
+        return near[0]
+    return min(field_players, key=lambda p: (round(adjusted[p.player], 6), p.player))
 
 
 def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, opponents: Sequence[tuple[float, float]],
@@ -69,10 +109,9 @@ def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, op
     """Roles for every present player (absent and penalized players get none)."""
     present = [p for p in players if not p.penalized and p.silent <= params.teammate_timeout]
     roles: dict[int, str] = {}
-    keeper = next((p for p in present if p.player == 1), None)
-    if keeper is not None:
+    if any(p.player == 1 for p in present):
         roles[1] = KEEPER
-    field_players = sorted((p for p in present if p.player != 1), key=lambda p: p.player)
+    field_players = sorted([p for p in present if p.player != 1], key=_number)
     if not field_players:
         return Assignment(roles, {}, "no field player present")
     if ball is None:
@@ -82,10 +121,11 @@ def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, op
         for p, r in zip(sorted(rest, key=lambda p: p.x), (DEFENDER, SUPPORTER)):
             roles[p.player] = r
         return Assignment(roles, {}, "no team ball: lowest number chases")
-    times = {p.player: time_to_ball(p, ball, opponents, params) for p in field_players}
+    approach = _BallApproach(ball, opponents, params)
+    times = {p.player: approach.time(p) for p in field_players}
     claimers = {p.player for p in field_players if p.claimed == CHASER}
     adjusted = {n: t - (params.chaser_hysteresis if n in claimers else 0.0) for n, t in times.items()}
-    chaser = min(field_players, key=lambda p: (round(adjusted[p.player], 6), p.player))
+    chaser = _fastest(field_players, adjusted)
     roles[chaser.player] = CHASER
     rest = [p for p in field_players if p is not chaser]
     if len(rest) == 1:
