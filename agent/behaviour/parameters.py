@@ -71,7 +71,7 @@ class SoccerParams:
     dribble_pause: float = quantity(0.5, "s", "the pause that breaks the contact")
     quick_kick_opponent_distance: float = quantity(500.0, "mm", "with no valid kick and an opponent this close to the ball, the first kick no opponent blocks")
     quick_kick_goal_angle: float = quantity(60.0, "deg", "a quick kick goes at most this far off the goal direction")
-    contest_aim_distance: float = quantity(600.0, "mm", "with an opponent this close to the ball on the line to the goal, the approach aims past it")
+    contest_aim_distance: float = quantity(0.0, "mm", "with an opponent this close to the ball on the line to the goal, the approach aims past it (0: never; 600 measured no better headless)")
     contest_aim_step: float = quantity(15.0, "deg", "the aims tried past that opponent, in steps of this either side of the goal direction")
     contest_aim_max: float = quantity(75.0, "deg", "... up to this far off the goal direction")
     kickoff_wait: float = quantity(10.0, "s", "at the opponents' kick-off the robots stay out of the centre circle this long (the rules' ball in play) ...")

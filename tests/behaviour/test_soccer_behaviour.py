@@ -52,9 +52,9 @@ def soccer_behaviour(m, params=None):
     return SoccerBehaviour(m, np.random.default_rng(0), params=params, data=load_data(SoccerBehaviour, params))
 
 
-def run(m, frames=1):
+def run(m, frames=1, params=None):
     ball = TeamBallFusion(m, np.random.default_rng(0))
-    b = soccer_behaviour(m)
+    b = soccer_behaviour(m, params)
     for _ in range(frames):
         ball.update()
         b.update()
@@ -229,9 +229,9 @@ def _approach_aim(trace) -> float:
 def test_facing_an_opponent_at_the_ball_the_approach_aims_past_it():
     # the opponent's chaser stands behind the ball on its line to the goal: a kick from behind the
     # ball would hit its legs, so the approach faces a direction a medium kick passes it by
-    params = SoccerParams()
+    params = SoccerParams(contest_aim_distance=600.0)  # (off by default)
     ball, opponent = (0.0, 0.0), (260.0, 0.0)
-    req, trace = run(memory(pose=(-900.0, 0.0, 0.0), ball=ball, opponents=[opponent]), frames=2)
+    req, trace = run(memory(pose=(-900.0, 0.0, 0.0), ball=ball, opponents=[opponent]), frames=2, params=params)
     aim = math.radians(_approach_aim(trace))
     assert abs(aim) <= math.radians(params.contest_aim_max + 25.0)  # off the large gap (itself beside the opponent)
     end = (params.medium_distance * math.cos(aim), params.medium_distance * math.sin(aim))
@@ -240,13 +240,19 @@ def test_facing_an_opponent_at_the_ball_the_approach_aims_past_it():
     from agent.behaviour.strategy import segment_distance
     assert segment_distance(opponent, start, end) >= params.opponent_clearance - 1.0  # (the aim shown is rounded)
     # with nobody at the ball the approach faces the goal
-    _, trace = run(memory(pose=(-900.0, 0.0, 0.0), ball=ball, opponents=[(1500.0, 900.0)]), frames=2)
+    _, trace = run(memory(pose=(-900.0, 0.0, 0.0), ball=ball, opponents=[(1500.0, 900.0)]), frames=2, params=params)
     assert _approach_aim(trace) == 0.0
+    # and with the default parameters it never aims past one
+    _, trace = run(memory(pose=(-900.0, 0.0, 0.0), ball=ball, opponents=[opponent]), frames=2)
+    from agent.behaviour.strategy import KickRegion, goal_gaps
+    defaults = SoccerParams()
+    large_gap, _ = goal_gaps(ball, [opponent], defaults, KickRegion(defaults, opponents=[opponent]))
+    assert _approach_aim(trace) == round(math.degrees(large_gap))
 
 
 def test_the_side_it_aims_past_an_opponent_is_kept_while_that_side_stays_free():
     m = memory(pose=(-900.0, 0.0, 0.0), ball=(0.0, 0.0), opponents=[(260.0, 40.0)])
-    ball_fusion, b = TeamBallFusion(m, np.random.default_rng(0)), soccer_behaviour(m)
+    ball_fusion, b = TeamBallFusion(m, np.random.default_rng(0)), soccer_behaviour(m, SoccerParams(contest_aim_distance=600.0))
     aims = []
     for y in (40.0, 40.0, 0.0, -40.0, -20.0, -20.0):  # the opponent sways across the line to the goal
         m.set(OpponentModel(opponents=[TrackedRobot(x=260.0, y=y)]))
