@@ -115,77 +115,84 @@ def _curve_from_blob(x: float, y: float, slope: float, rate: float, n_runs: int,
 
 def find_segments(blobs: Blobs, indices: list[int] | np.ndarray,
                   params: SegmentParams | PostSegmentParams | LineSegmentParams | None = None) -> list[LineSegment]:
-    """Algorithm 1 over the blobs `indices` (one colour); returns the accepted segments."""
+    """Algorithm 1 over the blobs `indices` (one colour); returns the accepted segments.
+
+    The curve of a chain is carried as plain (a, b, c) floats and candidates are scanned by their
+    position in the x order; the arithmetic is that of `_curve_from_blob` and `Parabola`.
+    """
     p = params or SegmentParams()
-    idx = sorted((int(i) for i in indices), key=lambda i: (float(blobs.xs[i]), float(blobs.ys[i])))
-    if not idx:
+    ind = np.asarray(indices, dtype=np.int64).reshape(-1)
+    if len(ind) == 0:
         return []
-    xs = blobs.xs.tolist()
-    ys = blobs.ys.tolist()
-    xe = blobs.xe.tolist()
-    ye = blobs.ye.tolist()
-    s_start = blobs.slope_start.tolist()
-    s_end = blobs.slope_end.tolist()
-    rate = blobs.slope_rate.tolist()
-    n_runs = blobs.n_runs.tolist()
-    removed: set[int] = set()
-    order = {b: k for k, b in enumerate(idx)}
+    # order by (xs, ys), ties in the given order (lexsort is stable)
+    idx = ind[np.lexsort((blobs.ys[ind], blobs.xs[ind]))].tolist()
+    n_idx = len(idx)
+    xs = blobs.xs[idx].tolist()
+    ys = blobs.ys[idx].tolist()
+    xe = blobs.xe[idx].tolist()
+    ye = blobs.ye[idx].tolist()
+    s_start = blobs.slope_start[idx].tolist()
+    s_end = blobs.slope_end[idx].tolist()
+    rate = blobs.slope_rate[idx].tolist()
+    n_runs = blobs.n_runs[idx].tolist()
+    removed = [False] * n_idx
     segments: list[LineSegment] = []
     max_gap, tol, gap_tol, slope_tol = p.max_gap, p.tolerance, p.gap_tolerance, p.slope_tolerance
+    max_rate = p.max_rate
+    # per blob (by position): the curve it starts when it is a chain's root, the candidates after it
+    # begin at the first position with a larger start x (a gap <= 0 never extends a chain)
+    first = np.maximum(np.searchsorted(np.asarray(xs), np.asarray(xe), side="right"),
+                       np.arange(1, n_idx + 1)).tolist()
 
-    def matches(curve: Parabola, end_x: float, j: int) -> bool:
-        gap = xs[j] - end_x
-        if gap <= 0 or gap > p.max_gap:
-            return False
-        if abs(curve.at(xs[j]) - ys[j]) > p.tolerance + p.gap_tolerance * gap:
-            return False
-        if n_runs[j] >= 3 and abs(curve.slope(xs[j]) - s_start[j]) > p.slope_tolerance:
-            return False
-        return True
+    def recurse(last: int, ca: float, cb: float, cc: float, support: int, budget: list[int]):
+        best_chain: tuple[int, ...] = (last,)
+        best = (ca, cb, cc)
+        best_support = support
+        end_x = xe[last]
+        for k in range(first[last], n_idx):
+            xj = xs[k]
+            gap = xj - end_x
+            if gap > max_gap or budget[0] <= 0:
+                break
+            if removed[k]:
+                continue
+            # the blob's start on the predicted curve (and its start slope, for long blobs)
+            if abs((ca * xj + cb) * xj + cc - ys[k]) > tol + gap_tol * gap:
+                continue
+            nr = n_runs[k]
+            if nr >= 3 and abs(2.0 * ca * xj + cb - s_start[k]) > slope_tol:
+                continue
+            budget[0] -= 1
+            # _curve_from_blob(xe, ye, s_end, rate, n_runs, fallback=(ca, cb, cc))
+            x = xe[k]
+            slope = s_end[k] if nr >= 3 else 2.0 * ca * x + cb
+            r = rate[k] if nr >= 5 else 2.0 * ca
+            r = max(-max_rate, min(max_rate, r))
+            a = r / 2.0
+            b = slope - 2.0 * a * x
+            c = ye[k] - a * x * x - b * x
+            chain, curve, sup = recurse(k, a, b, c, support + nr, budget)
+            if sup > best_support:
+                best_chain, best, best_support = (last,) + chain, curve, sup
+        return best_chain, best, best_support
 
-    for root in idx:
-        if root in removed:
+    for root in range(n_idx):
+        if removed[root]:
             continue
-        budget = [p.max_nodes]
-
-        def recurse(chain: tuple[int, ...], curve: Parabola, support: int) -> tuple[tuple[int, ...], Parabola, int]:
-            best = (chain, curve, support)
-            last = chain[-1]
-            end_x = xe[last]
-            ca, cb, cc = curve.a, curve.b, curve.c
-            for k in range(order[last] + 1, len(idx)):
-                j = idx[k]
-                xj = xs[j]
-                gap = xj - end_x
-                if gap > max_gap:
-                    break
-                if j in removed or budget[0] <= 0:
-                    continue
-                # the blob's start on the predicted curve (and its start slope, for long blobs)
-                if gap <= 0 or abs((ca * xj + cb) * xj + cc - ys[j]) > tol + gap_tol * gap:
-                    continue
-                if n_runs[j] >= 3 and abs(2.0 * ca * xj + cb - s_start[j]) > slope_tol:
-                    continue
-                budget[0] -= 1
-                new_curve = _curve_from_blob(xe[j], ye[j], s_end[j], rate[j], n_runs[j], curve, p)
-                cand = recurse(chain + (j,), new_curve, support + n_runs[j])
-                if cand[2] > best[2]:
-                    best = cand
-            return best
-
         init = _curve_from_blob(xe[root], ye[root], s_end[root], rate[root], n_runs[root], None, p)
-        chain, curve, support = recurse((root,), init, n_runs[root])
+        chain, (ca, cb, cc), support = recurse(root, init.a, init.b, init.c, n_runs[root], [p.max_nodes])
         span = xe[chain[-1]] - xs[chain[0]]
         if support >= p.min_runs and span >= p.min_span:
-            removed.update(chain)
+            for k in chain:
+                removed[k] = True
             px, py = [], []
-            for b in chain:
-                bx, by = blobs.points(b)
+            for k in chain:
+                bx, by = blobs.points(idx[k])
                 px.append(bx)
                 py.append(by)
             segments.append(LineSegment(
-                blobs=list(chain), curve=curve, runs=support, x_start=xs[chain[0]], x_end=xe[chain[-1]],
-                colour=int(blobs.colour[chain[0]]), from_vertical_runs=blobs.from_vertical_runs,
+                blobs=[idx[k] for k in chain], curve=Parabola(ca, cb, cc), runs=support, x_start=xs[chain[0]],
+                x_end=xe[chain[-1]], colour=int(blobs.colour[idx[chain[0]]]), from_vertical_runs=blobs.from_vertical_runs,
                 points_x=np.concatenate(px), points_y=np.concatenate(py),
             ))
     return segments
