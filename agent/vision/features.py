@@ -112,52 +112,87 @@ def fit_circle_fixed_radius(points: np.ndarray, radius: float, centre: tuple[flo
     return float(c[0]), float(c[1]), float(np.sqrt(np.mean(res ** 2)))
 
 
+class _Moments:
+    """Prefix sums of the first and second moments of an ordered point list: the least-squares line
+    of any run of consecutive points in constant time (what corner splitting and the half fits ask
+    for, many times per segment). Points are taken relative to their mean, so the sums stay small."""
+
+    def __init__(self, pts: np.ndarray):
+        self.pts = pts
+        self.ref = pts.mean(axis=0)
+        q = pts - self.ref
+        m = np.empty((len(pts) + 1, 5))
+        m[0] = 0.0
+        np.cumsum(np.column_stack([q, q * q, q[:, 0] * q[:, 1]]), axis=0, out=m[1:])
+        self.sx, self.sy, self.sxx, self.syy, self.sxy = (c.tolist() for c in m.T)
+
+    def line_fit(self, i: int, j: int) -> tuple[float, float, float, float, float]:
+        """Points i..j-1: (centre x, centre y, direction x, direction y, rms perpendicular residual)."""
+        n = j - i
+        sx, sy = self.sx[j] - self.sx[i], self.sy[j] - self.sy[i]
+        mx, my = sx / n, sy / n
+        cxx = self.sxx[j] - self.sxx[i] - sx * mx
+        cyy = self.syy[j] - self.syy[i] - sy * my
+        cxy = self.sxy[j] - self.sxy[i] - sx * my
+        phi = 0.5 * math.atan2(2.0 * cxy, cxx - cyy)
+        c, s = math.cos(phi), math.sin(phi)
+        ss = s * s * cxx - 2.0 * s * c * cxy + c * c * cyy
+        return (float(self.ref[0]) + mx, float(self.ref[1]) + my, c, s, math.sqrt(max(ss, 0.0) / n))
+
+
 def _line_fit(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """(centre, unit direction, rms perpendicular residual) of the least-squares line."""
-    centre = pts.mean(axis=0)
-    d = pts - centre
-    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
-    phi = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
-    direction = np.array([math.cos(phi), math.sin(phi)])
-    normal = np.array([-direction[1], direction[0]])
-    rms = float(np.sqrt(np.mean((d @ normal) ** 2)))
-    return centre, direction, rms
+    cx, cy, dx, dy, rms = _Moments(pts).line_fit(0, len(pts))
+    return np.array([cx, cy]), np.array([dx, dy]), rms
 
 
 def _circle_fit_rms(pts: np.ndarray) -> float:
-    """RMS radial residual of the algebraic (Kasa) circle fit."""
-    a = np.column_stack([pts, np.ones(len(pts))])
-    rhs = (pts ** 2).sum(axis=1)
-    sol, *_ = np.linalg.lstsq(a, rhs, rcond=None)
-    cx, cy = sol[0] / 2, sol[1] / 2
-    r2 = sol[2] + cx * cx + cy * cy
-    if r2 <= 0:
-        return math.inf
-    return float(np.sqrt(np.mean((np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - math.sqrt(r2)) ** 2)))
+    """RMS radial residual of the algebraic (Kasa) circle fit (solved about the points' mean, where
+    its normal equations reduce to 2 x 2)."""
+    n = len(pts)
+    d = pts - pts.mean(axis=0)
+    u, v = d[:, 0], d[:, 1]
+    z = u * u + v * v
+    suu, svv, suv = float(u @ u), float(v @ v), float(u @ v)
+    suz, svz = float(u @ z), float(v @ z)
+    det = suu * svv - suv * suv
+    if not det > 1e-12 * suu * svv:
+        return math.inf  # collinear: no circle
+    uc = 0.5 * (suz * svv - svz * suv) / det
+    vc = 0.5 * (svz * suu - suz * suv) / det
+    r = math.sqrt(uc * uc + vc * vc + (suu + svv) / n)
+    return float(np.sqrt(np.mean((np.hypot(u - uc, v - vc) - r) ** 2)))
+
+
+def _split_ranges(m: _Moments, i: int, j: int, p: FeatureParams, depth: int) -> list[tuple[int, int]]:
+    """`split_corners` on points i..j-1 of `m`: the pieces as (first, end) index ranges."""
+    n = j - i
+    if depth == 0 or n < 8:
+        return [(i, j)]
+    pts = m.pts
+    ax, ay = float(pts[i, 0]), float(pts[i, 1])
+    chx, chy = float(pts[j - 1, 0]) - ax, float(pts[j - 1, 1]) - ay
+    L = math.hypot(chx, chy)
+    if L < 1e-6:
+        return [(i, j)]
+    dev = np.abs((pts[i:j, 0] - ax) * (-chy / L) + (pts[i:j, 1] - ay) * (chx / L))
+    k = int(np.argmax(dev))
+    if dev[k] < p.corner_deviation or k < 3 or k > n - 4:
+        return [(i, j)]
+    n_left, n_right = k + 1, n - k
+    _, _, d1x, d1y, r1 = m.line_fit(i, i + k + 1)
+    _, _, d2x, d2y, r2 = m.line_fit(i + k, j)
+    two_lines = math.sqrt((r1 * r1 * n_left + r2 * r2 * n_right) / (n_left + n_right))
+    if _angle_between((d1x, d1y), (d2x, d2y)) < p.corner_angle or two_lines >= _circle_fit_rms(pts[i:j]):
+        return [(i, j)]
+    return _split_ranges(m, i, i + k + 1, p, depth - 1) + _split_ranges(m, i + k, j, p, depth - 1)
 
 
 def split_corners(pts: np.ndarray, p: FeatureParams, depth: int = 2) -> list[np.ndarray]:
     """Split an ordered ground polyline at corners (two straight pieces fit better than a circle)."""
-    n = len(pts)
-    if depth == 0 or n < 8:
+    if depth == 0 or len(pts) < 8:
         return [pts]
-    a, b = pts[0], pts[-1]
-    chord = b - a
-    L = float(np.hypot(*chord))
-    if L < 1e-6:
-        return [pts]
-    normal = np.array([-chord[1], chord[0]]) / L
-    dev = np.abs((pts - a) @ normal)
-    k = int(np.argmax(dev))
-    if dev[k] < p.corner_deviation or k < 3 or k > n - 4:
-        return [pts]
-    left, right = pts[: k + 1], pts[k:]
-    _, d1, r1 = _line_fit(left)
-    _, d2, r2 = _line_fit(right)
-    two_lines = math.sqrt((r1 * r1 * len(left) + r2 * r2 * len(right)) / (len(left) + len(right)))
-    if _angle_between(d1, d2) < p.corner_angle or two_lines >= _circle_fit_rms(pts):
-        return [pts]
-    return split_corners(left, p, depth - 1) + split_corners(right, p, depth - 1)
+    return [pts[i:j] for i, j in _split_ranges(_Moments(pts), 0, len(pts), p, depth)]
 
 
 def ground_pieces(seg: LineSegment, xy: np.ndarray, ok: np.ndarray, camera: CameraModel,
@@ -174,27 +209,28 @@ def ground_pieces(seg: LineSegment, xy: np.ndarray, ok: np.ndarray, camera: Came
     order = np.argsort(u[keep] if seg.from_vertical_runs else v[keep], kind="stable")
     pts_all = xy[keep][order]
     uk, vk = u[keep][order], v[keep][order]
+    m = _Moments(pts_all)
+    cam_x, cam_y = float(cam[0]), float(cam[1])
     out = []
-    start = 0
-    for pts in split_corners(pts_all, p):
-        n = len(pts)
-        iu, iv = uk[start:start + n], vk[start:start + n]
-        start += n - 1
+    for i, j in _split_ranges(m, 0, len(pts_all), p, 2):
+        n = j - i
         if n < 2:
             continue
-        centre, direction, line_rms = _line_fit(pts)
-        dist = math.hypot(centre[0] - cam[0], centre[1] - cam[1])
+        pts = pts_all[i:j]
+        cx, cy, dx, dy, line_rms = m.line_fit(i, j)
+        dist = math.hypot(cx - cam_x, cy - cam_y)
         tol = p.fit_tolerance + p.fit_tolerance_per_mm * dist
-        t = (pts - centre) @ direction
-        length = float(t.max() - t.min())
+        t = (pts[:, 0] - cx) * dx + (pts[:, 1] - cy) * dy
+        t_min, t_max = float(t.min()), float(t.max())
+        length = t_max - t_min
         half_angle = 0.0
         kind = "line"
         circle = None
         if n >= p.min_curve_points and length >= p.min_curve_length:
             mid = n // 2
-            _, d1, _ = _line_fit(pts[: mid + 1])
-            _, d2, _ = _line_fit(pts[mid:])
-            half_angle = _angle_between(d1, d2)
+            _, _, d1x, d1y, _ = m.line_fit(i, i + mid + 1)
+            _, _, d2x, d2y, _ = m.line_fit(i + mid, j)
+            half_angle = _angle_between((d1x, d1y), (d2x, d2y))
             if half_angle > p.curve_angle:
                 kind = "curve"
                 circle = circle_through(pts[0], pts[mid], pts[-1])
@@ -204,13 +240,12 @@ def ground_pieces(seg: LineSegment, xy: np.ndarray, ok: np.ndarray, camera: Came
             continue
         sigma = 0.04 * dist + dist * dist / max(cam[2], 100.0) / camera.intrinsics.fx + 15.0
         if kind == "line":
-            a = centre + direction * t.min()
-            b = centre + direction * t.max()
+            x1, y1, x2, y2 = cx + dx * t_min, cy + dy * t_min, cx + dx * t_max, cy + dy * t_max
         else:
-            a, b = pts[0], pts[-1]
-        out.append(LineDetection(kind=kind, x1=float(a[0]), y1=float(a[1]), x2=float(b[0]), y2=float(b[1]),
-                                 sigma=float(sigma), half_angle=half_angle, image_u=iu, image_v=iv, ground=pts,
-                                 circle=circle))
+            x1, y1, x2, y2 = float(pts[0, 0]), float(pts[0, 1]), float(pts[-1, 0]), float(pts[-1, 1])
+        out.append(LineDetection(kind=kind, x1=x1, y1=y1, x2=x2, y2=y2,
+                                 sigma=float(sigma), half_angle=half_angle, image_u=uk[i:j], image_v=vk[i:j],
+                                 ground=pts, circle=circle))
     return out
 
 
