@@ -113,18 +113,31 @@ def fit_circle_fixed_radius(points: np.ndarray, radius: float, centre: tuple[flo
 
 
 class _Moments:
-    """Prefix sums of the first and second moments of an ordered point list: the least-squares line
-    of any run of consecutive points in constant time (what corner splitting and the half fits ask
-    for, many times per segment). Points are taken relative to their mean, so the sums stay small."""
+    """Prefix sums of the first and second moments of ordered point lists (one or several
+    polylines one after another, `starts` their first indices): the least-squares line of any run
+    of consecutive points of one polyline in constant time (what corner splitting and the half fits
+    ask for, many times per segment). Points are taken relative to their polyline's mean, so the
+    sums stay small."""
 
-    def __init__(self, pts: np.ndarray):
+    def __init__(self, pts: np.ndarray, starts: np.ndarray | None = None):
         self.pts = pts
-        self.ref = pts.mean(axis=0)
-        q = pts - self.ref
-        m = np.empty((len(pts) + 1, 5))
+        n = len(pts)
+        m = np.empty((n + 1, 5))
         m[0] = 0.0
-        np.cumsum(np.column_stack([q, q * q, q[:, 0] * q[:, 1]]), axis=0, out=m[1:])
-        self.sx, self.sy, self.sxx, self.syy, self.sxy = (c.tolist() for c in m.T)
+        q = m[1:, :2]
+        if starts is None:
+            ref = (float(pts[:, 0].sum()) / n, float(pts[:, 1].sum()) / n)
+            np.subtract(pts, ref, out=q)
+            self.refx, self.refy = [ref[0]] * n, [ref[1]] * n
+        else:
+            counts = np.diff(np.append(starts, n))
+            refs = np.repeat(np.add.reduceat(pts, starts, axis=0) / counts[:, None], counts, axis=0)
+            np.subtract(pts, refs, out=q)
+            self.refx, self.refy = refs.T.tolist()
+        np.multiply(q, q, out=m[1:, 2:4])
+        np.multiply(q[:, 0], q[:, 1], out=m[1:, 4])
+        np.cumsum(m, axis=0, out=m)
+        self.sx, self.sy, self.sxx, self.syy, self.sxy = m.T.tolist()
 
     def line_fit(self, i: int, j: int) -> tuple[float, float, float, float, float]:
         """Points i..j-1: (centre x, centre y, direction x, direction y, rms perpendicular residual)."""
@@ -137,7 +150,7 @@ class _Moments:
         phi = 0.5 * math.atan2(2.0 * cxy, cxx - cyy)
         c, s = math.cos(phi), math.sin(phi)
         ss = s * s * cxx - 2.0 * s * c * cxy + c * c * cyy
-        return (float(self.ref[0]) + mx, float(self.ref[1]) + my, c, s, math.sqrt(max(ss, 0.0) / n))
+        return (self.refx[i] + mx, self.refy[i] + my, c, s, math.sqrt(max(ss, 0.0) / n))
 
 
 def _line_fit(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -205,14 +218,21 @@ def ground_pieces(seg: LineSegment, xy: np.ndarray, ok: np.ndarray, camera: Came
     keep[ok] = np.hypot(xy[ok, 0] - cam[0], xy[ok, 1] - cam[1]) < p.max_range
     if keep.sum() < 2:
         return []
-    # image order is the order along the segment (x of the blob frame)
-    order = np.argsort(u[keep] if seg.from_vertical_runs else v[keep], kind="stable")
-    pts_all = xy[keep][order]
-    uk, vk = u[keep][order], v[keep][order]
-    m = _Moments(pts_all)
+    # the points are in order along the segment already (x of the blob frame): a chain's blobs
+    # follow each other along x, a blob's runs lie on successive scan lines
+    pts_all = xy[keep]
+    uk, vk = u[keep], v[keep]
+    return _pieces(_Moments(pts_all), 0, len(pts_all), uk, vk, camera, p)
+
+
+def _pieces(m: _Moments, first: int, end: int, uk: np.ndarray, vk: np.ndarray, camera: CameraModel,
+            p: FeatureParams) -> list[LineDetection]:
+    """`ground_pieces` of the ground points first..end-1 of `m` (image points uk, vk alongside)."""
+    cam = camera.position
     cam_x, cam_y = float(cam[0]), float(cam[1])
+    pts_all = m.pts
     out = []
-    for i, j in _split_ranges(m, 0, len(pts_all), p, 2):
+    for i, j in _split_ranges(m, first, end, p, 2):
         n = j - i
         if n < 2:
             continue
@@ -382,10 +402,27 @@ def detect_field_features(camera: CameraModel, blob_sets: list[Blobs], p: Featur
     if segs:
         uv = [np.stack(s.image_points(), axis=1) for s in segs]
         counts = np.cumsum([0] + [len(q) for q in uv])
-        xy_all, ok_all = camera.image_to_plane(np.vstack(uv), 0.0)
-        for k, s in enumerate(segs):
-            detections.extend(ground_pieces(s, xy_all[counts[k]:counts[k + 1]], ok_all[counts[k]:counts[k + 1]],
-                                            camera, p))
+        uv_all = np.vstack(uv)
+        xy_all, ok_all = camera.image_to_plane(uv_all, 0.0)
+        # ground_pieces of every segment, the point-wise work done once for all of them
+        cam = camera.position
+        with np.errstate(invalid="ignore"):
+            keep = ok_all & (np.hypot(xy_all[:, 0] - cam[0], xy_all[:, 1] - cam[1]) < p.max_range)
+        kept = np.cumsum(np.concatenate([[0], keep]))[counts].tolist()  # kept points before each segment
+        pts = xy_all[keep]
+        uk, vk = uv_all[keep, 0], uv_all[keep, 1]
+        bounds = [(kept[k], kept[k + 1]) for k in range(len(segs)) if kept[k + 1] - kept[k] >= 2]
+        if bounds:
+            firsts = np.array([a for a, _ in bounds])
+            sel = np.concatenate([np.arange(a, b) for a, b in bounds]) if len(bounds) < len(segs) else None
+            if sel is not None:  # segments with fewer than 2 points left out of the moments
+                pts, uk, vk = pts[sel], uk[sel], vk[sel]
+                starts = np.cumsum([0] + [b - a for a, b in bounds])
+                bounds = [(int(starts[k]), int(starts[k + 1])) for k in range(len(bounds))]
+                firsts = starts[:-1]
+            m = _Moments(pts, firsts)
+            for a, b in bounds:
+                detections.extend(_pieces(m, a, b, uk, vk, camera, p))
     curves = [d for d in detections if d.kind == "curve"]
     lines = _merge_lines([d for d in detections if d.kind == "line"], p)
     circle = find_circle(curves, lines, p)
