@@ -78,6 +78,19 @@ def _segment_runs(s: LineSegment, blobs: Blobs) -> tuple[np.ndarray, np.ndarray,
             (r.end[sl] * ss + ss - 1).astype(float))
 
 
+def _fit1(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Least-squares line y = k x + d as [k, d] (`np.polyfit(x, y, 1)` in closed form; x not all equal)."""
+    mx, my = float(x.mean()), float(y.mean())
+    dx = x - mx
+    k = float(dx @ (y - my)) / float(dx @ dx)
+    return np.array([k, my - k * mx])
+
+
+def _at(fit: np.ndarray, x):
+    """The line `fit` ([k, d]) at x (what `np.polyval` gives for a line)."""
+    return fit[0] * x + fit[1]
+
+
 def _new_group(colour: int, v, u0, u1) -> dict:
     return {"colour": colour, "v": v, "u0": u0, "u1": u1}
 
@@ -88,7 +101,7 @@ def _finish(g: dict, row_step: int) -> dict:
     g["u"] = (u0 + u1) / 2.0
     g["top"], g["bottom"] = float(v.min()) - row_step / 2, float(v.max()) + row_step / 2
     g["width"] = float(np.median(u1 - u0 + 1.0))
-    g["fit"] = np.polyfit(v, g["u"], 1) if np.ptp(v) > 0 else np.array([0.0, float(np.mean(g["u"]))])
+    g["fit"] = _fit1(v, g["u"]) if np.ptp(v) > 0 else np.array([0.0, float(np.mean(g["u"]))])
     return g
 
 
@@ -101,13 +114,15 @@ def _split_overlap(g: dict, row_step: int, col_step: int, p: GoalParams) -> list
     v, u0, u1 = v[order], u0[order], u1[order]
     # the near post alone: the lowest quarter of the rows (nearer posts stand lower in the image)
     low = v >= v.max() - 0.25 * np.ptp(v)
+    # np.polyfit here, not _fit1: the tests below compare pixel columns on the scan grid, where
+    # the fit's last bit can decide a tie (and so whether a region splits)
     fit_l = np.polyfit(v[low], u0[low], 1) if np.ptp(v[low]) > 0 else np.array([0.0, float(np.median(u0[low]))])
     fit_r = np.polyfit(v[low], u1[low], 1) if np.ptp(v[low]) > 0 else np.array([0.0, float(np.median(u1[low]))])
     w_near = float(np.median(u1[low] - u0[low] + 1.0))
-    if low.sum() < 3 or (np.polyval(fit_r, v) - np.polyval(fit_l, v) < 0.5 * w_near).any():
+    if low.sum() < 3 or (_at(fit_r, v) - _at(fit_l, v) < 0.5 * w_near).any():
         return [g]
     margin = max(2.0 * col_step, 0.3 * w_near)
-    for side, ext in (("left", np.polyval(fit_l, v) - u0), ("right", u1 - np.polyval(fit_r, v))):
+    for side, ext in (("left", _at(fit_l, v) - u0), ("right", u1 - _at(fit_r, v))):
         out = ext > margin
         if out.sum() < p.overlap_rows:
             continue
@@ -115,11 +130,11 @@ def _split_overlap(g: dict, row_step: int, col_step: int, p: GoalParams) -> list
         v_far_base = float(v[out].max())
         if v_far_base < v.min() + 2.5 * w_near:
             continue
-        near = _new_group(g["colour"], v, np.maximum(u0, np.polyval(fit_l, v)), np.minimum(u1, np.polyval(fit_r, v)))
+        near = _new_group(g["colour"], v, np.maximum(u0, _at(fit_l, v)), np.minimum(u1, _at(fit_r, v)))
         if side == "left":
-            far = _new_group(g["colour"], v[out], u0[out], np.polyval(fit_l, v[out]) - 1.0)
+            far = _new_group(g["colour"], v[out], u0[out], _at(fit_l, v[out]) - 1.0)
         else:
-            far = _new_group(g["colour"], v[out], np.polyval(fit_r, v[out]) + 1.0, u1[out])
+            far = _new_group(g["colour"], v[out], _at(fit_r, v[out]) + 1.0, u1[out])
         far["hidden_side"] = "right" if side == "left" else "left"
         return [_finish(near, row_step), _finish(far, row_step)]
     return [g]
@@ -141,13 +156,13 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
         if bottom - top < thick and top > row_step and bottom < height - row_step:
             continue  # wider than tall: a crossbar, not a post
         c = (u0 + u1) / 2.0
-        fit = np.polyfit(v, c, 1) if np.ptp(v) > 0 else np.array([0.0, float(np.mean(c))])
+        fit = _fit1(v, c) if np.ptp(v) > 0 else np.array([0.0, float(np.mean(c))])
         for g in groups:
             if g["colour"] != s.colour:
                 continue
             # compare the two pieces' columns at the rows between them
             row = (max(top, g["top"]) + min(bottom, g["bottom"])) / 2.0
-            if abs(np.polyval(fit, row) - np.polyval(g["fit"], row)) < 0.75 * max(thick, g["width"]) + 2.0:
+            if abs(_at(fit, row) - _at(g["fit"], row)) < 0.75 * max(thick, g["width"]) + 2.0:
                 g["v"] = np.concatenate([g["v"], v])
                 g["u0"] = np.concatenate([g["u0"], u0])
                 g["u1"] = np.concatenate([g["u1"], u1])
@@ -164,8 +179,8 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
         # keep the rows on the post's axis (drop a crossbar the region may have run into)
         if len(g["v"]) >= 4:
             low = g["v"] >= np.median(g["v"])
-            axis = np.polyfit(g["v"][low], g["u"][low], 1) if np.ptp(g["v"][low]) > 0 else g["fit"]
-            on_axis = np.abs(g["u"] - np.polyval(axis, g["v"])) <= max(g["width"], 4.0)
+            axis = _fit1(g["v"][low], g["u"][low]) if np.ptp(g["v"][low]) > 0 else g["fit"]
+            on_axis = np.abs(g["u"] - _at(axis, g["v"])) <= max(g["width"], 4.0)
             if on_axis.sum() >= 2:
                 # the post goes on where a crossbar joins it (its rows widened, dropped here or
                 # taken by the bar's segment): its top is where its colour ends up its axis, the
@@ -306,7 +321,7 @@ def _axis_top(grid: np.ndarray, colours: tuple[int, ...], axis: np.ndarray, top:
     best = row
     while row > 0 and gap <= 1:
         row -= 1
-        col = int(round(np.polyval(axis, row * row_step) / col_step))
+        col = int(round(_at(axis, row * row_step) / col_step))
         if not 0 <= col < grid.shape[1]:
             break
         if grid[row, col] in colours:
