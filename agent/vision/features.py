@@ -104,9 +104,17 @@ def fit_circle_fixed_radius(points: np.ndarray, radius: float, centre: tuple[flo
         r = np.maximum(r, 1e-6)
         res = r - radius
         jac = -d / r[:, None]
-        step, *_ = np.linalg.lstsq(jac, -res, rcond=None)
+        # the least-squares step from the 2 x 2 normal equations (lstsq when they are singular)
+        jx, jy = jac[:, 0], jac[:, 1]
+        sxx, syy, sxy = float(jx @ jx), float(jy @ jy), float(jx @ jy)
+        gx, gy = -float(jx @ res), -float(jy @ res)
+        det = sxx * syy - sxy * sxy
+        if det > 1e-12 * sxx * syy:
+            step = np.array([(gx * syy - gy * sxy) / det, (gy * sxx - gx * sxy) / det])
+        else:
+            step, *_ = np.linalg.lstsq(jac, -res, rcond=None)
         c = c + step
-        if np.linalg.norm(step) < 0.1:
+        if math.hypot(step[0], step[1]) < 0.1:
             break
     res = np.linalg.norm(points - c, axis=1) - radius
     return float(c[0]), float(c[1]), float(np.sqrt(np.mean(res ** 2)))

@@ -103,12 +103,17 @@ def detect_robots(camera: CameraModel, horizontal_blobs: Blobs, grid: np.ndarray
                   p: RobotParams, posts=()) -> list[RobotDetection]:
     """Robots from their bands; blue candidates on a detected blue post (`posts`) are that post."""
     boxes: list[list] = []
-    for i in np.flatnonzero(np.isin(horizontal_blobs.colour, list(BAND_COLOURS))):
-        if horizontal_blobs.area[i] < p.min_area / 2:
-            continue
-        box = [*horizontal_blobs.bbox_image(int(i)), int(horizontal_blobs.colour[i]), float(horizontal_blobs.area[i])]
+    ha, hb, hc = (float(x) for x in camera.horizon())
+
+    def above_horizon(u: float, v: float) -> bool:  # camera.above_horizon of one pixel
+        return ha * u + hb * v + hc > 0
+
+    blobs = horizontal_blobs
+    cand = np.flatnonzero(np.isin(blobs.colour, list(BAND_COLOURS)) & ~(blobs.area < p.min_area / 2))
+    for i in cand.tolist():
+        box = [*blobs.bbox_image(i), int(blobs.colour[i]), float(blobs.area[i])]
         # pieces of posts (above the horizon, or on a detected post) are not merged into bands
-        if camera.above_horizon(np.array([[(box[0] + box[2]) / 2.0, box[1] - p.horizon_slack_px]]))[0]:
+        if above_horizon((box[0] + box[2]) / 2.0, box[1] - p.horizon_slack_px):
             continue
         if _FAMILY[box[4]] == 1 and _inside_post(box, posts):
             continue
@@ -125,7 +130,7 @@ def detect_robots(camera: CameraModel, horizontal_blobs: Blobs, grid: np.ndarray
             continue
         u = (u0 + u1) / 2.0
         # wholly below the horizon: posts and crossbars reach above it, bands never do
-        if camera.above_horizon(np.array([[u, v0 - p.horizon_slack_px]]))[0]:
+        if above_horizon(u, v0 - p.horizon_slack_px):
             continue
         band_h = max(v1 - v0 + 1, 2 * row_step)
         band_xy, band_ok = camera.image_to_plane(np.array([[u, (v0 + v1) / 2.0]]), p.band_height)
