@@ -14,7 +14,7 @@ runs) and the rate of change of slope across the blob.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -138,21 +138,27 @@ class Blobs:
     """Index of each blob's first run in `runs` (length n_blobs + 1)."""
     from_vertical_runs: bool
     """True for HorizontalBlobs (x = column, y = row)."""
+    _centres: tuple[np.ndarray, np.ndarray] | None = field(default=None, init=False, repr=False, compare=False)
 
     def __len__(self) -> int:
         return len(self.colour)
+
+    def run_centres(self) -> tuple[np.ndarray, np.ndarray]:
+        """Centres (x, y) of all runs, in blob coordinates (computed once)."""
+        if self._centres is None:
+            r = self.runs
+            ss = r.sample_step
+            self._centres = ((r.line * r.line_step).astype(float), (r.start * ss + (r.end * ss + (ss - 1))) * 0.5)
+        return self._centres
 
     def run_slice(self, i: int) -> slice:
         return slice(int(self.offsets[i]), int(self.offsets[i + 1]))
 
     def points(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """Run centres (x, y) of blob i, in blob coordinates."""
-        r = self.runs
         a, b = int(self.offsets[i]), int(self.offsets[i + 1])
-        ss = r.sample_step
-        x = (r.line[a:b] * r.line_step).astype(float)
-        y = (r.start[a:b] * ss + (r.end[a:b] * ss + (ss - 1))) * 0.5
-        return x, y
+        x, y = self.run_centres()
+        return x[a:b], y[a:b]
 
     def centres_image(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Image (u, v) centres of the pixel boxes (`bbox_image`) of blobs `idx`."""

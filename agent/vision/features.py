@@ -74,8 +74,8 @@ def line_run_mask(runs: Runs, camera: CameraModel, p: FeatureParams) -> np.ndarr
 
 def _angle_between(d1, d2) -> float:
     """Angle between two directions, ignoring their sense (0..pi/2)."""
-    x1, y1 = float(d1[0]), float(d1[1])
-    x2, y2 = float(d2[0]), float(d2[1])
+    x1, y1 = d1
+    x2, y2 = d2
     n = math.hypot(x1, y1) * math.hypot(x2, y2)
     if n < 1e-12:
         return 0.0

@@ -86,6 +86,16 @@ def _fit1(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.array([k, my - k * mx])
 
 
+def _median(a: np.ndarray) -> float:
+    """`np.median` of a short 1-D array (the same value: the middle element, or the mean of the two)."""
+    n = len(a)
+    if n == 0:
+        return math.nan
+    srt = np.sort(a)
+    h = n // 2
+    return srt[h] if n % 2 else (srt[h - 1] + srt[h]) / 2
+
+
 def _at(fit: np.ndarray, x):
     """The line `fit` ([k, d]) at x (what `np.polyval` gives for a line)."""
     return fit[0] * x + fit[1]
@@ -100,7 +110,7 @@ def _finish(g: dict, row_step: int) -> dict:
     v, u0, u1 = g["v"], g["u0"], g["u1"]
     g["u"] = (u0 + u1) / 2.0
     g["top"], g["bottom"] = float(v.min()) - row_step / 2, float(v.max()) + row_step / 2
-    g["width"] = float(np.median(u1 - u0 + 1.0))
+    g["width"] = float(_median(u1 - u0 + 1.0))
     g["fit"] = _fit1(v, g["u"]) if np.ptp(v) > 0 else np.array([0.0, float(np.mean(g["u"]))])
     return g
 
@@ -116,9 +126,9 @@ def _split_overlap(g: dict, row_step: int, col_step: int, p: GoalParams) -> list
     low = v >= v.max() - 0.25 * np.ptp(v)
     # np.polyfit here, not _fit1: the tests below compare pixel columns on the scan grid, where
     # the fit's last bit can decide a tie (and so whether a region splits)
-    fit_l = np.polyfit(v[low], u0[low], 1) if np.ptp(v[low]) > 0 else np.array([0.0, float(np.median(u0[low]))])
-    fit_r = np.polyfit(v[low], u1[low], 1) if np.ptp(v[low]) > 0 else np.array([0.0, float(np.median(u1[low]))])
-    w_near = float(np.median(u1[low] - u0[low] + 1.0))
+    fit_l = np.polyfit(v[low], u0[low], 1) if np.ptp(v[low]) > 0 else np.array([0.0, float(_median(u0[low]))])
+    fit_r = np.polyfit(v[low], u1[low], 1) if np.ptp(v[low]) > 0 else np.array([0.0, float(_median(u1[low]))])
+    w_near = float(_median(u1[low] - u0[low] + 1.0))
     if low.sum() < 3 or (_at(fit_r, v) - _at(fit_l, v) < 0.5 * w_near).any():
         return [g]
     margin = max(2.0 * col_step, 0.3 * w_near)
@@ -151,7 +161,7 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
     groups: list[dict] = []
     for s in segs:
         v, u0, u1 = _segment_runs(s, vertical_blobs)
-        thick = float(np.median(u1 - u0 + 1.0))
+        thick = float(_median(u1 - u0 + 1.0))
         top, bottom = float(v.min()) - row_step / 2, float(v.max()) + row_step / 2
         if bottom - top < thick and top > row_step and bottom < height - row_step:
             continue  # wider than tall: a crossbar, not a post
@@ -178,7 +188,7 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
     for g in regions:
         # keep the rows on the post's axis (drop a crossbar the region may have run into)
         if len(g["v"]) >= 4:
-            low = g["v"] >= np.median(g["v"])
+            low = g["v"] >= _median(g["v"])
             axis = _fit1(g["v"][low], g["u"][low]) if np.ptp(g["v"][low]) > 0 else g["fit"]
             on_axis = np.abs(g["u"] - _at(axis, g["v"])) <= max(g["width"], 4.0)
             if on_axis.sum() >= 2:
@@ -205,8 +215,8 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
         v_sorted = g["v"][order]
         u_sorted = g["u"][order]
         n_tail = max(2, len(v_sorted) // 5)
-        base_u = float(np.median(u_sorted[-n_tail:]))
-        top_u = float(np.median(u_sorted[:n_tail]))
+        base_u = float(_median(u_sorted[-n_tail:]))
+        top_u = float(_median(u_sorted[:n_tail]))
         base_v = g["bottom"]
         if camera.above_horizon(np.array([[base_u, base_v]]))[0] and not cut_bottom:
             continue
@@ -259,7 +269,7 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
         if "hidden_side" in g:
             # the far post's axis lies half a post width in from its visible outer edge
             expected = 2.0 * p.post_radius * f / max(math.hypot(ground, camera.position[2]), 1.0)
-            outer = float(np.median(g["u0"])) if g["hidden_side"] == "right" else float(np.median(g["u1"]))
+            outer = float(_median(g["u0"])) if g["hidden_side"] == "right" else float(_median(g["u1"]))
             base_u = outer + expected / 2.0 if g["hidden_side"] == "right" else outer - expected / 2.0
             xy, ok = camera.image_to_plane(np.array([[base_u, base_v]]), 0.0)
             if method == "base" and ok[0]:

@@ -185,11 +185,13 @@ def find_segments(blobs: Blobs, indices: list[int] | np.ndarray,
         if support >= p.min_runs and span >= p.min_span:
             for k in chain:
                 removed[k] = True
+            cx, cy = blobs.run_centres()
+            off = blobs.offsets
             px, py = [], []
             for k in chain:
-                bx, by = blobs.points(idx[k])
-                px.append(bx)
-                py.append(by)
+                a, b = off[idx[k]], off[idx[k] + 1]
+                px.append(cx[a:b])
+                py.append(cy[a:b])
             segments.append(LineSegment(
                 blobs=[idx[k] for k in chain], curve=Parabola(ca, cb, cc), runs=support, x_start=xs[chain[0]],
                 x_end=xe[chain[-1]], colour=int(blobs.colour[idx[chain[0]]]), from_vertical_runs=blobs.from_vertical_runs,
