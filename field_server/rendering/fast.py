@@ -367,9 +367,13 @@ class FastRenderer:
         z = cv_c[..., 2]
         front = (z >= NEAR).all(axis=1)
         zc = np.maximum(z, NEAR)
-        pu = np.clip((self.k.fx * cv_c[..., 0] / zc + self.k.cx) * SCALE, -2e8, 2e8)
-        pv = np.clip((self.k.fy * cv_c[..., 1] / zc + self.k.cy) * SCALE, -2e8, 2e8)
-        pix = np.stack([pu, pv], axis=2).round().astype(np.int32)  # (B, 8, 2)
+        # (np.clip's values, without its wrapper's cost)
+        pu = np.minimum(np.maximum((self.k.fx * cv_c[..., 0] / zc + self.k.cx) * SCALE, -2e8), 2e8)
+        pv = np.minimum(np.maximum((self.k.fy * cv_c[..., 1] / zc + self.k.cy) * SCALE, -2e8), 2e8)
+        pix = np.empty(pu.shape + (2,))
+        pix[..., 0] = pu
+        pix[..., 1] = pv
+        pix = np.rint(pix, out=pix).astype(np.int32)  # (B, 8, 2)
         # boxes wholly outside the image (and in front of the camera) are not drawn
         lim_u, lim_v = (self.width + 1) * SCALE, (self.height + 1) * SCALE
         outside = front & ((pu.max(axis=1) < -SCALE) | (pu.min(axis=1) > lim_u) |
@@ -380,9 +384,12 @@ class FastRenderer:
         sph_ok = sz > radii + NEAR
         # painter's order over all parts of this robot (band and joints drawn over coincident parts),
         # flattened to one entry per drawn face or sphere: faces of a box in face order
-        d_box = np.linalg.norm(g.box_centres - cam_local, axis=1) - g.box_bias
-        d_sph = np.linalg.norm(parts.sphere_centres - cam_local, axis=1) - 15.0
-        order = np.argsort(-np.concatenate([d_box, d_sph]), kind="stable")
+        # distances as np.linalg.norm computes them (square root of the summed squares)
+        rel = np.concatenate([g.box_centres, parts.sphere_centres]) - cam_local
+        d_all = np.sqrt(np.add.reduce(rel * rel, axis=1))
+        d_all[:nb] -= g.box_bias
+        d_all[nb:] -= 15.0
+        order = np.argsort(-d_all, kind="stable")
         drawn = np.zeros((nb + ns, 6), dtype=bool)
         drawn[:nb] = facing & ~outside[:, None] & g.face_drawn
         drawn[nb:, 0] = sph_ok
