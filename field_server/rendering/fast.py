@@ -122,6 +122,11 @@ class FastRenderer:
                                                         field.centre_circle_radius + field.line_width / 2))
         self._circle = np.stack([m.points for m in marks[len(field.lines):len(field.lines) + n_circle]])
         self._strips = np.stack([m.points for m in marks[:len(field.lines)] + marks[len(field.lines) + n_circle:]])
+        # the static quads in one array, projected in one pass per frame: walls, floor, carpet,
+        # circle pieces, strips
+        groups = [self._walls, self._floor, self._carpet[None], self._circle, self._strips]
+        self._static = np.concatenate(groups)
+        self._static_bounds = np.cumsum([0] + [len(g) for g in groups]).tolist()
         self._goals = goal_primitives(field)
         self._goal_centres = [np.mean([c.centre for c in parts], axis=0) for _, parts in self._goals]
         # half-spaces a . p + b >= 0 in OpenCV camera coordinates: near plane, guard band sides
@@ -161,35 +166,48 @@ class FastRenderer:
         v = (self.k.fy * cv_pts[:, 1] / z + self.k.cy) * SCALE
         return np.stack([np.clip(u, -2e8, 2e8), np.clip(v, -2e8, 2e8)], axis=1).round().astype(np.int32)
 
+    def _project_groups(self, polys: np.ndarray, bounds: list[int]) -> list[list[np.ndarray]]:
+        """`_project_polys` of the groups polys[bounds[k]:bounds[k + 1]], computed in one pass."""
+        cv_pts = self._to_cv(polys.reshape(-1, 3)).reshape(polys.shape)
+        d = cv_pts @ self._view_planes[:, :3].T + self._view_planes[:, 3]  # (P, N, 5) signed plane values
+        inside = d >= 0.0
+        all_in = inside.all(axis=2).all(axis=1)
+        culled = (~inside).all(axis=1).any(axis=1)
+        zz = cv_pts[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = self.k.fx * cv_pts[..., 0] / zz + self.k.cx
+            v = self.k.fy * cv_pts[..., 1] / zz + self.k.cy
+        visible = all_in & ~((u.max(axis=1) < -1) | (u.min(axis=1) > self.width) |
+                             (v.max(axis=1) < -1) | (v.min(axis=1) > self.height))
+        fixed = np.empty(u.shape + (2,))
+        fixed[..., 0] = u
+        fixed[..., 1] = v
+        vis = np.flatnonzero(visible).tolist()
+        fx = list(np.round(fixed[vis] * SCALE).astype(np.int32)) if vis else []
+        to_clip = np.flatnonzero(~all_in & ~culled).tolist()
+        out = []
+        k_vis = k_clip = 0
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            group = []
+            while k_vis < len(vis) and vis[k_vis] < b:
+                group.append(fx[k_vis])
+                k_vis += 1
+            while k_clip < len(to_clip) and to_clip[k_clip] < b:
+                i = to_clip[k_clip]
+                clipped = _clip_planes(cv_pts[i].tolist(), d[i].tolist(), self._planes_l)
+                if len(clipped) >= 3:
+                    group.append(self._pix(np.array(clipped)))
+                k_clip += 1
+            out.append(group)
+        return out
+
     def _project_polys(self, polys: np.ndarray) -> list[np.ndarray]:
         """World polygons (P, N, 3) -> fixed-point image polygons, culled and clipped to the view.
 
         Clipping is against the near plane and a guard band around the image (`GUARD` px on every
         side), so the polygons handed to OpenCV stay within a few image sizes: the clipped edges lie
         outside the image and the pixels inside it are those of the unclipped polygon."""
-        cv_pts = self._to_cv(polys.reshape(-1, 3)).reshape(polys.shape)
-        d = cv_pts @ self._view_planes[:, :3].T + self._view_planes[:, 3]  # (P, N, 5) signed plane values
-        inside = d >= 0.0
-        vertex_in = inside.all(axis=2)
-        all_in = vertex_in.all(axis=1)
-        # wholly outside one plane: not in view
-        culled = (~inside).all(axis=1).any(axis=1)
-        out = []
-        if all_in.any():
-            sel = cv_pts[all_in]
-            zz = sel[..., 2]
-            u = self.k.fx * sel[..., 0] / zz + self.k.cx
-            v = self.k.fy * sel[..., 1] / zz + self.k.cy
-            visible = ~((u.max(axis=1) < -1) | (u.min(axis=1) > self.width) |
-                        (v.max(axis=1) < -1) | (v.min(axis=1) > self.height))
-            if visible.any():
-                fx = np.round(np.stack([u[visible], v[visible]], axis=2) * SCALE).astype(np.int32)
-                out.extend(list(fx))
-        for i in np.flatnonzero(~all_in & ~culled).tolist():
-            clipped = _clip_planes(cv_pts[i].tolist(), d[i].tolist(), self._planes_l)
-            if len(clipped) >= 3:
-                out.append(self._pix(np.array(clipped)))
-        return out
+        return self._project_groups(polys, [0, len(polys)])[0]
 
     def _fill(self, polys: list[np.ndarray], colour, label: int) -> None:
         if not polys:
@@ -295,11 +313,12 @@ class FastRenderer:
         cv2.rectangle(self._img, (0, 0), (w, h), pal[Label.SURROUNDINGS].tolist(), -1)
         self._lab = np.zeros((h, w), np.uint8) if labels else None
 
-        self._fill(self._project_polys(self._walls), pal[Label.WALL], Label.WALL)
-        self._fill(self._project_polys(self._floor), pal[Label.FLOOR], Label.FLOOR)
-        self._fill(self._project_polys(self._carpet[None]), pal[Label.CARPET], Label.CARPET)
-        self._fill(self._project_polys(self._circle), pal[Label.LINE], Label.LINE)
-        for poly in self._project_polys(self._strips):
+        walls, floor, carpet, circle, strips = self._project_groups(self._static, self._static_bounds)
+        self._fill(walls, pal[Label.WALL], Label.WALL)
+        self._fill(floor, pal[Label.FLOOR], Label.FLOOR)
+        self._fill(carpet, pal[Label.CARPET], Label.CARPET)
+        self._fill(circle, pal[Label.LINE], Label.LINE)
+        for poly in strips:
             self._fill_convex(poly, pal[Label.LINE], Label.LINE)
 
         objects: list[tuple[float, str, object]] = []
