@@ -339,13 +339,17 @@ class FastRenderer:
             dist = float(np.linalg.norm(centre - cam.position))
             objects.append((dist, "robot", (r, dist)))
         objects.sort(key=lambda o: -o[0])
+        robots = [obj for _, kind, obj in objects if kind == "robot"]
+        prepared = self._prepare_robots(robots, pal) if robots else None
+        k_robot = 0
         for _, kind, obj in objects:
             if kind == "cylinder":
                 self._draw_cylinder(obj, pal)
             elif kind == "ball":
                 self._draw_ball(scene, pal)
             else:
-                self._draw_robot(obj[0], obj[1], pal)
+                self._draw_prepared(prepared, k_robot)
+                k_robot += 1
 
         img = self._img
         blur_x = abs(scene.head_yaw_rate) * scene.lighting.exposure * self.k.fx
@@ -367,22 +371,61 @@ class FastRenderer:
         return yuyv, lab
 
     def _draw_robot(self, r, dist: float, pal) -> None:
-        parts = robot_parts(r.team, r.head_yaw, r.head_pitch, r.joint_angles, r.torso_height, r.fallen,
-                            detail=dist < 3500.0)
-        g = _robot_geometry(parts)
-        nb, ns = g.n_boxes, len(parts.sphere_centres)
-        # the robot's placement folded into the camera transform: local point p -> rcv (Rz p + t - cam)
-        c, s = math.cos(r.theta), math.sin(r.theta)
-        rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        t = np.array([r.x, r.y, 0.0])
-        m = self._rcv @ rz
-        cv_all = g.points @ m.T + self._rcv @ (t - self._t)  # box corners, then sphere centres
-        cv_c = cv_all[:8 * nb].reshape(nb, 8, 3)
-        sc = cv_all[8 * nb:]
-        cam_local = rz.T @ (self._cam_pos - t)
-        # faces towards the camera, their shading and colours (all boxes at once)
-        facing = np.einsum("bfi,bfi->bf", g.normals, cam_local - g.face_centres) > 0
-        shade = 0.8 + 0.2 * np.maximum(0.0, g.normals @ (rz.T @ self._light))  # (B, 6)
+        self._draw_prepared(self._prepare_robots([(r, dist)], pal), 0)
+
+    def _prepare_robots(self, robots: list, pal) -> dict:
+        """What `_draw_prepared` draws for each robot of `robots` ((robot, distance) pairs): the
+        faces and spheres of every robot in its painter's order, with their pixels and colours.
+        Per robot only its transform is computed alone; the rest runs on the parts of all robots at
+        once (the same element-wise arithmetic, one numpy call for all)."""
+        rcv, light, cam_pos = self._rcv, self._light, self._cam_pos
+        geoms, cv_list, cam_rep, shades, centres, bias, radii, labs = [], [], [], [], [], [], [], []
+        box_rows, sph_rows, sph_labs, normals, face_centres, face_drawn = [], [], [], [], [], []
+        n_boxes, n_parts = [], []
+        for r, dist in robots:
+            parts = robot_parts(r.team, r.head_yaw, r.head_pitch, r.joint_angles, r.torso_height, r.fallen,
+                                detail=dist < 3500.0)
+            g = _robot_geometry(parts)
+            nb, ns = g.n_boxes, len(parts.sphere_centres)
+            # the robot's placement folded into the camera transform: local point p -> rcv (Rz p + t - cam)
+            c, s = math.cos(r.theta), math.sin(r.theta)
+            rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            t = np.array([r.x, r.y, 0.0])
+            m = rcv @ rz
+            cv_list.append(g.points @ m.T + rcv @ (t - self._t))  # box corners, then sphere centres
+            cam_local = rz.T @ (cam_pos - t)
+            shades.append(0.8 + 0.2 * np.maximum(0.0, g.normals @ (rz.T @ light)))  # (B, 6)
+            cam_rep.append(np.broadcast_to(cam_local, (nb + ns, 3)))
+            centres += [g.box_centres, parts.sphere_centres]
+            bias += [g.box_bias, np.full(ns, 15.0)]
+            radii.append(parts.sphere_radii)
+            labs.append(g.box_labels_arr)
+            box_rows.append(g.palette_rows(pal))
+            sph_rows.append(g.sphere_palette_rows(pal))
+            sph_labs.append(parts.sphere_labels)
+            normals.append(g.normals)
+            face_centres.append(g.face_centres)
+            face_drawn.append(g.face_drawn)
+            n_boxes.append(nb)
+            n_parts.append(nb + ns)
+        nbs = np.array(n_boxes)
+        nps = np.array(n_parts)
+        nss = nps - nbs
+        cv_c = np.concatenate([cv[:8 * nb] for cv, nb in zip(cv_list, n_boxes)]).reshape(-1, 8, 3)
+        sc = np.concatenate([cv[8 * nb:] for cv, nb in zip(cv_list, n_boxes)]).reshape(-1, 3)
+        cam_part = np.concatenate(cam_rep)
+        # part k of the concatenation: robot, box or sphere, and its index among the boxes / spheres
+        robot_of = np.repeat(np.arange(len(robots)), nps)
+        first_part = np.concatenate([[0], np.cumsum(nps)[:-1]])
+        local = np.arange(len(robot_of)) - first_part[robot_of]
+        is_box_part = local < nbs[robot_of]
+        box_first = np.concatenate([[0], np.cumsum(nbs)[:-1]])
+        sph_first = np.concatenate([[0], np.cumsum(nss)[:-1]])
+        index_of = np.where(is_box_part, box_first[robot_of] + local, sph_first[robot_of] + local - nbs[robot_of])
+        cam_box = cam_part[is_box_part]
+        # faces towards the camera
+        facing = np.einsum("bfi,bfi->bf", np.concatenate(normals), cam_box[:, None, :] - np.concatenate(face_centres)) > 0
+        shade = np.concatenate(shades)
         z = cv_c[..., 2]
         front = (z >= NEAR).all(axis=1)
         zc = np.maximum(z, NEAR)
@@ -398,48 +441,59 @@ class FastRenderer:
         outside = front & ((pu.max(axis=1) < -SCALE) | (pu.min(axis=1) > lim_u) |
                            (pv.max(axis=1) < -SCALE) | (pv.min(axis=1) > lim_v))
         # spheres in front of the camera
-        radii = parts.sphere_radii
-        sz = sc[:, 2]
-        sph_ok = sz > radii + NEAR
-        # painter's order over all parts of this robot (band and joints drawn over coincident parts),
-        # flattened to one entry per drawn face or sphere: faces of a box in face order
+        radii = np.concatenate(radii)
+        sph_ok = sc[:, 2] > radii + NEAR
+        # painter's order over all parts of each robot (band and joints drawn over coincident
+        # parts), flattened to one entry per drawn face or sphere: faces of a box in face order;
         # distances as np.linalg.norm computes them (square root of the summed squares)
-        rel = np.concatenate([g.box_centres, parts.sphere_centres]) - cam_local
-        d_all = np.sqrt(np.add.reduce(rel * rel, axis=1))
-        d_all[:nb] -= g.box_bias
-        d_all[nb:] -= 15.0
-        order = np.argsort(-d_all, kind="stable")
-        drawn = np.zeros((nb + ns, 6), dtype=bool)
-        drawn[:nb] = facing & ~outside[:, None] & g.face_drawn
-        drawn[nb:, 0] = sph_ok
+        rel = np.concatenate(centres) - cam_part
+        d_all = np.sqrt(np.add.reduce(rel * rel, axis=1)) - np.concatenate(bias)
+        order = np.lexsort((-d_all, robot_of))  # stable: per robot as argsort(-d, kind="stable")
+        drawn = np.zeros((len(robot_of), 6), dtype=bool)
+        drawn[is_box_part] = facing & ~outside[:, None] & np.concatenate(face_drawn)
+        drawn[~is_box_part, 0] = sph_ok
         row, face = np.nonzero(drawn[order])
         part = order[row]
-        is_box = part < nb
-        bp, bf = part[is_box], face[is_box]
-        box_polys = list(np.ascontiguousarray(pix[bp[:, None], _BOX_FACES[bf]]))  # (K, 4, 2) each
-        box_cols = (g.palette_rows(pal)[bp] * shade[bp, bf][:, None]).tolist()
-        box_front = front[bp].tolist()
-        box_lab = g.box_labels_arr[bp].tolist()
-        sp = part[~is_box] - nb
+        is_box = is_box_part[part]
+        bp, bf = index_of[part[is_box]], face[is_box]
+        sp = index_of[part[~is_box]]
         c_s, r_s = sc[sp], radii[sp]
-        su = np.round((self.k.fx * c_s[:, 0] / c_s[:, 2] + self.k.cx) * SCALE).astype(np.int64).tolist()
-        sv = np.round((self.k.fy * c_s[:, 1] / c_s[:, 2] + self.k.cy) * SCALE).astype(np.int64).tolist()
-        srad = np.maximum(1, np.round(self.k.fx * r_s / np.sqrt(c_s[:, 2] ** 2 - r_s ** 2) * SCALE)
-                          ).astype(np.int64).tolist()
-        sph_col = (g.sphere_palette_rows(pal)[sp] * 0.9).tolist()
-        sph_lab = parts.sphere_labels[sp].tolist()
+        entries = np.bincount(robot_of[part], minlength=len(robots))
+        box_entries = np.bincount(robot_of[part[is_box]], minlength=len(robots))
+        return {
+            "is_box": is_box.tolist(),
+            "entry_first": np.concatenate([[0], np.cumsum(entries)]).tolist(),
+            "box_first": np.concatenate([[0], np.cumsum(box_entries)]).tolist(),
+            "sph_first": np.concatenate([[0], np.cumsum(entries - box_entries)]).tolist(),
+            "cv_c": cv_c, "bp": bp, "bf": bf,
+            "box_polys": list(np.ascontiguousarray(pix[bp[:, None], _BOX_FACES[bf]])),  # (K, 4, 2) each
+            "box_cols": (np.concatenate(box_rows)[bp] * shade[bp, bf][:, None]).tolist(),
+            "box_front": front[bp].tolist(),
+            "box_lab": np.concatenate(labs)[bp].tolist(),
+            "su": np.rint((self.k.fx * c_s[:, 0] / c_s[:, 2] + self.k.cx) * SCALE).astype(np.int64).tolist(),
+            "sv": np.rint((self.k.fy * c_s[:, 1] / c_s[:, 2] + self.k.cy) * SCALE).astype(np.int64).tolist(),
+            "srad": np.maximum(1, np.rint(self.k.fx * r_s / np.sqrt(c_s[:, 2] ** 2 - r_s ** 2) * SCALE)
+                               ).astype(np.int64).tolist(),
+            "sph_col": (np.concatenate(sph_rows)[sp] * 0.9).tolist(),
+            "sph_lab": np.concatenate(sph_labs)[sp].tolist(),
+        }
+
+    def _draw_prepared(self, prep: dict, k: int) -> None:
+        """Draw robot `k` of a `_prepare_robots` result."""
+        box_polys, box_cols, box_front, box_lab = prep["box_polys"], prep["box_cols"], prep["box_front"], prep["box_lab"]
+        su, sv, srad, sph_col, sph_lab = prep["su"], prep["sv"], prep["srad"], prep["sph_col"], prep["sph_lab"]
         lab_img = self._lab
         img = self._img
         fill = cv2.fillConvexPoly
         circle = cv2.circle
-        ib = js = 0
-        for box in is_box.tolist():
+        ib, js = prep["box_first"][k], prep["sph_first"][k]
+        for box in prep["is_box"][prep["entry_first"][k]:prep["entry_first"][k + 1]]:
             if box:
                 if box_front[ib]:
                     poly = box_polys[ib]
                 else:
                     poly = None
-                    clipped = _clip_near(cv_c[bp[ib], _BOX_FACES[bf[ib]]], NEAR)
+                    clipped = _clip_near(prep["cv_c"][prep["bp"][ib], _BOX_FACES[prep["bf"][ib]]], NEAR)
                     if len(clipped) >= 3:
                         poly = self._pix(clipped)
                 if poly is not None:
