@@ -162,9 +162,13 @@ class FastRenderer:
     def _pix(self, cv_pts: np.ndarray) -> np.ndarray:
         """OpenCV camera points (N, 3) with z > 0 to fixed-point pixel coordinates (N, 2) int32."""
         z = cv_pts[:, 2]
-        u = (self.k.fx * cv_pts[:, 0] / z + self.k.cx) * SCALE
-        v = (self.k.fy * cv_pts[:, 1] / z + self.k.cy) * SCALE
-        return np.stack([np.clip(u, -2e8, 2e8), np.clip(v, -2e8, 2e8)], axis=1).round().astype(np.int32)
+        out = np.empty((len(z), 2))
+        out[:, 0] = (self.k.fx * cv_pts[:, 0] / z + self.k.cx) * SCALE
+        out[:, 1] = (self.k.fy * cv_pts[:, 1] / z + self.k.cy) * SCALE
+        # np.clip's and round's values, without their wrappers' cost
+        np.maximum(out, -2e8, out=out)
+        np.minimum(out, 2e8, out=out)
+        return np.rint(out, out=out).astype(np.int32)
 
     def _project_groups(self, polys: np.ndarray, bounds: list[int]) -> list[list[np.ndarray]]:
         """`_project_polys` of the groups polys[bounds[k]:bounds[k + 1]], computed in one pass."""
