@@ -531,7 +531,7 @@ class _RobotGeometry:
         extent = (np.abs(_FACE_AXES)[None, :, :] * parts.box_halves[:, None, :]).sum(axis=2)  # (B, 6)
         self.face_centres = parts.box_centres[:, None, :] + self.normals * extent[..., None]
         self.box_centres = parts.box_centres
-        band = np.isin(parts.box_labels, (Label.BAND_RED, Label.BAND_BLUE))
+        band = (parts.box_labels == Label.BAND_RED) | (parts.box_labels == Label.BAND_BLUE)
         self.box_bias = np.where(band, 60.0, 0.0)
         # a band is painted over the torso it wraps (the bias): only its sides, which lie outside
         # the torso, not its top and bottom, which would cover the torso's own faces

@@ -257,6 +257,8 @@ def robot_primitives(
         lie = rot_y(-math.pi / 2.0)
         lift = np.array([0.0, 0.0, NAO.torso_depth / 2.0 + 10.0])
         parts = [_transform(p, lie, lift) for p in parts]
+    if x == 0.0 and y == 0.0 and theta == 0.0:
+        return parts  # at the origin (the cached postures): the placement is the identity
     base_r = rot_z(theta)
     base_t = np.array([x, y, 0.0])
     return [_transform(p, base_r, base_t) for p in parts]
