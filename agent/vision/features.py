@@ -391,6 +391,27 @@ def find_intersections(lines: list[LineDetection], circle: CircleDetection | Non
     return out
 
 
+def _mark_on_circle(dets: list[LineDetection], circle: CircleDetection) -> None:
+    """Mark the detections whose ground points lie on the circle: median distance from its rim
+    below 15 % of its radius (the distances and medians of all detections in one pass, with the
+    arithmetic of np.linalg.norm and np.median)."""
+    lens = np.array([len(d.ground) for d in dets], dtype=np.int64)
+    if not lens.sum():
+        return
+    g = np.concatenate([d.ground for d in dets]) - np.array([circle.rel_x, circle.rel_y])
+    e = np.abs(np.sqrt(np.add.reduce(g * g, axis=1)) - circle.radius)
+    group = np.repeat(np.arange(len(dets)), lens)
+    e = e[np.lexsort((e, group))]  # sorted within each detection
+    first = np.concatenate([[0], np.cumsum(lens)[:-1]])
+    half = lens // 2
+    upper = e[np.minimum(first + half, len(e) - 1)]
+    lower = e[np.maximum(first + half - 1, 0)]
+    med = np.where(lens % 2 == 1, upper, (lower + upper) / 2)
+    for d, n, m in zip(dets, lens.tolist(), med.tolist()):
+        if n and m < 0.15 * circle.radius:
+            d.on_centre_circle = True
+
+
 def detect_field_features(camera: CameraModel, blob_sets: list[Blobs], p: FeatureParams,
                           exclude: list[tuple[float, float, float, float]] | None = None):
     """(lines, curves, centre circle, intersections, image segments) from the white blobs of both
@@ -435,11 +456,7 @@ def detect_field_features(camera: CameraModel, blob_sets: list[Blobs], p: Featur
     lines = _merge_lines([d for d in detections if d.kind == "line"], p)
     circle = find_circle(curves, lines, p)
     if circle is not None:
-        c = np.array([circle.rel_x, circle.rel_y])
-        for d in curves + lines:
-            r = np.linalg.norm(d.ground - c, axis=1)
-            if len(r) and np.median(np.abs(r - circle.radius)) < 0.15 * circle.radius:
-                d.on_centre_circle = True
+        _mark_on_circle(curves + lines, circle)
         lines = [ln for ln in lines if not ln.on_centre_circle]
     intersections = find_intersections(lines, circle, p)
     return lines, curves, circle, intersections, segs
