@@ -320,11 +320,16 @@ def find_circle(curves: list[LineDetection], lines: list[LineDetection], p: Feat
     w = np.array([len(c.ground) for c in cands], dtype=float)
     guess = (float(np.average([c.circle[0] for c in cands], weights=w)),
              float(np.average([c.circle[1] for c in cands], weights=w)))
-    # points of straight pieces that lie on the candidate circle belong to it too
-    for ln in lines:
-        r = np.linalg.norm(ln.ground - np.array(guess), axis=1)
-        if len(r) and np.all(np.abs(r - p.circle_radius) < 0.15 * p.circle_radius):
-            pts = np.vstack([pts, ln.ground])
+    # points of straight pieces that lie on the candidate circle belong to it too (all pieces'
+    # distances in one pass, np.linalg.norm's arithmetic)
+    lens = np.array([len(ln.ground) for ln in lines], dtype=np.int64)
+    if lens.sum():
+        g = np.concatenate([ln.ground for ln in lines]) - np.array(guess)
+        off = ~(np.abs(np.sqrt(np.add.reduce(g * g, axis=1)) - p.circle_radius) < 0.15 * p.circle_radius)
+        n_off = np.bincount(np.repeat(np.arange(len(lines)), lens), weights=off, minlength=len(lines))
+        on = [ln.ground for ln, n, k in zip(lines, lens.tolist(), n_off.tolist()) if n and k == 0]
+        if on:
+            pts = np.vstack([pts] + on)
     cx, cy, rms = fit_circle_fixed_radius(pts, p.circle_radius, guess)
     if rms > 0.12 * p.circle_radius:
         return None
