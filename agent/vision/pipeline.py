@@ -34,6 +34,11 @@ from spl.records import flag, nested, record
 ROW_STEP = 2
 COL_STEP = 4
 OBJECT_COLOURS = (Colour.ORANGE, Colour.YELLOW, Colour.BLUE, Colour.PINK, Colour.ROBOT_BLUE)
+IS_OBJECT = np.zeros(256, dtype=bool)
+IS_OBJECT[list(OBJECT_COLOURS)] = True
+IS_POST_OR_BALL = np.zeros(256, dtype=bool)
+IS_POST_OR_BALL[[Colour.ORANGE, Colour.YELLOW, Colour.BLUE]] = True
+"""Class lookups (np.isin by table) of the vertical and horizontal runs that form object blobs."""
 ONE_BLUE = np.arange(256, dtype=np.uint8)
 ONE_BLUE[Colour.ROBOT_BLUE] = Colour.BLUE
 """Class lookup for the horizontal runs (posts): goal blue and band blue are one colour there,
@@ -118,8 +123,8 @@ class VisionPipeline:
         res.vertical_runs, res.horizontal_runs = v_runs, h_runs
         lap("runs")
         # object colours plus the white runs that can be field lines, one blob pass per direction
-        v_keep = np.isin(v_runs.colour, OBJECT_COLOURS)
-        h_keep = np.isin(h_runs.colour, (Colour.ORANGE, Colour.YELLOW, Colour.BLUE))
+        v_keep = IS_OBJECT[v_runs.colour]
+        h_keep = IS_POST_OR_BALL[h_runs.colour]
         if p.detect_lines:
             v_keep |= line_run_mask(v_runs, camera, p.features)
             h_keep |= line_run_mask(h_runs, camera, p.features)
