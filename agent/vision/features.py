@@ -63,8 +63,8 @@ def line_run_mask(runs: Runs, camera: CameraModel, p: FeatureParams) -> np.ndarr
     y = (runs.start[idx] + runs.end[idx] + 1) * (runs.sample_step * 0.5) - 0.5
     uv = np.stack([x, y], axis=1) if runs.vertical else np.stack([y, x], axis=1)
     xy, ok = camera.image_to_plane(uv, 0.0)
-    dist = np.where(ok, np.hypot(np.nan_to_num(xy[:, 0]) - camera.position[0],
-                                 np.nan_to_num(xy[:, 1]) - camera.position[1]), np.inf)
+    with np.errstate(invalid="ignore"):  # rows not on the ground are NaN: replaced by inf
+        dist = np.where(ok, np.hypot(xy[:, 0] - camera.position[0], xy[:, 1] - camera.position[1]), np.inf)
     rng = np.sqrt(dist ** 2 + camera.position[2] ** 2)
     expected = camera.intrinsics.fx * p.line_width / np.maximum(rng, 1.0)
     length = (runs.end[idx] - runs.start[idx] + 1) * runs.sample_step
