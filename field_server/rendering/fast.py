@@ -61,6 +61,13 @@ def bgr_to_yuyv(bgr: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(np.ascontiguousarray(bgr), cv2.COLOR_BGR2YUV_YUYV)
 
 
+def _cylinder_rims(c: Cylinder) -> np.ndarray:
+    """The 32 rim points of a cylinder (its two end rings of 16), world coordinates."""
+    axis = c.rotation[:, 2]
+    ring = (_CIRCLE[:, :1] * c.rotation[:, 0] + _CIRCLE[:, 1:] * c.rotation[:, 1]) * c.radius
+    return np.vstack([c.centre + axis * c.half_length + ring, c.centre - axis * c.half_length + ring])
+
+
 def _clip_near(poly: np.ndarray, near: float) -> np.ndarray:
     """Clip a convex polygon (N, 3) in OpenCV camera coordinates against z >= near."""
     out = []
@@ -129,6 +136,8 @@ class FastRenderer:
         self._static_bounds = np.cumsum([0] + [len(g) for g in groups]).tolist()
         self._goals = goal_primitives(field)
         self._goal_centres = [np.mean([c.centre for c in parts], axis=0) for _, parts in self._goals]
+        # the goals' cylinders do not move: their rim points (two rings of 16) computed once
+        self._rims = {id(c): _cylinder_rims(c) for _, parts in self._goals for c in parts}
         # half-spaces a . p + b >= 0 in OpenCV camera coordinates: near plane, guard band sides
         k = intrinsics
         self._view_planes = np.array([
@@ -242,8 +251,9 @@ class FastRenderer:
     # --------------------------------------------------------------------------- objects ---
     def _draw_cylinder(self, c: Cylinder, pal) -> None:
         axis = c.rotation[:, 2]
-        ring = (_CIRCLE[:, :1] * c.rotation[:, 0] + _CIRCLE[:, 1:] * c.rotation[:, 1]) * c.radius
-        pts = np.vstack([c.centre + axis * c.half_length + ring, c.centre - axis * c.half_length + ring])
+        pts = self._rims.get(id(c))
+        if pts is None:
+            pts = _cylinder_rims(c)
         cv_p = self._to_cv(pts)
         if (cv_p[:, 2] < NEAR).any():
             cv_p = cv_p[cv_p[:, 2] >= NEAR]
