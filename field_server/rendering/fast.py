@@ -118,6 +118,7 @@ class FastRenderer:
         self.field = field
         self.noise_seed = noise_seed
         self._pools: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._palettes: dict[tuple, dict[int, np.ndarray]] = {}
         self.k = intrinsics
         self.width, self.height = intrinsics.width, intrinsics.height
         self._walls = np.stack([q.points for q in wall_quads(field)])
@@ -162,8 +163,18 @@ class FastRenderer:
 
     # ---------------------------------------------------------------------------- helpers ---
     def _palette(self, scene: Scene) -> dict[int, np.ndarray]:
-        gain = np.array(scene.lighting.cast, dtype=float) * scene.lighting.brightness
-        return {lab: np.clip(np.array(c, dtype=float) * gain, 0, 255) for lab, c in scene.material_colours().items()}
+        """Every label's colour under the scene's light; one object per light and materials (a
+        robot's camera keeps its light, so its palette and the robots' colour rows are reused)."""
+        light = scene.lighting
+        key = (tuple(light.cast), light.brightness, tuple(sorted(scene.materials.items())))
+        pal = self._palettes.get(key)
+        if pal is None:
+            gain = np.array(light.cast, dtype=float) * light.brightness
+            pal = {lab: np.clip(np.array(c, dtype=float) * gain, 0, 255) for lab, c in scene.material_colours().items()}
+            if len(self._palettes) > 256:
+                self._palettes.clear()
+            self._palettes[key] = pal
+        return pal
 
     def _to_cv(self, pts: np.ndarray) -> np.ndarray:
         return (pts - self._t) @ self._rcv.T
