@@ -404,7 +404,7 @@ class FastRenderer:
         Per robot only its transform is computed alone; the rest runs on the parts of all robots at
         once (the same element-wise arithmetic, one numpy call for all)."""
         rcv, light, cam_pos = self._rcv, self._light, self._cam_pos
-        geoms, cv_list, cam_rep, shades, centres, bias, radii, labs = [], [], [], [], [], [], [], []
+        cv_list, cam_locals, shades, centres, bias, radii, labs = [], [], [], [], [], [], []
         box_rows, sph_rows, sph_labs, normals, face_centres, face_drawn = [], [], [], [], [], []
         n_boxes, n_parts = [], []
         for r, dist in robots:
@@ -420,9 +420,9 @@ class FastRenderer:
             cv_list.append(g.points @ m.T + rcv @ (t - self._t))  # box corners, then sphere centres
             cam_local = rz.T @ (cam_pos - t)
             shades.append(0.8 + 0.2 * np.maximum(0.0, g.normals @ (rz.T @ light)))  # (B, 6)
-            cam_rep.append(np.broadcast_to(cam_local, (nb + ns, 3)))
-            centres += [g.box_centres, parts.sphere_centres]
-            bias += [g.box_bias, np.full(ns, 15.0)]
+            cam_locals.append(cam_local)
+            centres.append(g.part_centres)
+            bias.append(g.part_bias)
             radii.append(parts.sphere_radii)
             labs.append(g.box_labels_arr)
             box_rows.append(g.palette_rows(pal))
@@ -438,7 +438,7 @@ class FastRenderer:
         nss = nps - nbs
         cv_c = np.concatenate([cv[:8 * nb] for cv, nb in zip(cv_list, n_boxes)]).reshape(-1, 8, 3)
         sc = np.concatenate([cv[8 * nb:] for cv, nb in zip(cv_list, n_boxes)]).reshape(-1, 3)
-        cam_part = np.concatenate(cam_rep)
+        cam_part = np.repeat(np.array(cam_locals), nps, axis=0)
         # part k of the concatenation: robot, box or sphere, and its index among the boxes / spheres
         robot_of = np.repeat(np.arange(len(robots)), nps)
         first_part = np.concatenate([[0], np.cumsum(nps)[:-1]])
@@ -539,7 +539,7 @@ class _RobotGeometry:
     sphere centres stacked for one transform, face normals and centres, painter's bias per box."""
 
     __slots__ = ("parts", "n_boxes", "points", "normals", "face_centres", "box_centres", "box_bias", "box_labels_arr",
-                 "face_drawn", "_pal", "_rows", "_sph_rows")
+                 "face_drawn", "part_centres", "part_bias", "_pal", "_rows", "_sph_rows")
 
     def __init__(self, parts) -> None:
         self.parts = parts
@@ -554,6 +554,9 @@ class _RobotGeometry:
         self.box_centres = parts.box_centres
         band = (parts.box_labels == Label.BAND_RED) | (parts.box_labels == Label.BAND_BLUE)
         self.box_bias = np.where(band, 60.0, 0.0)
+        # all parts (boxes, then spheres): centres and painter's bias (spheres 15 mm)
+        self.part_centres = np.concatenate([parts.box_centres, parts.sphere_centres.reshape(-1, 3)])
+        self.part_bias = np.concatenate([self.box_bias, np.full(len(parts.sphere_centres), 15.0)])
         # a band is painted over the torso it wraps (the bias): only its sides, which lie outside
         # the torso, not its top and bottom, which would cover the torso's own faces
         self.face_drawn = np.ones((nb, 6), dtype=bool)
