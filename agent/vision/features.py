@@ -434,9 +434,11 @@ def detect_field_features(camera: CameraModel, blob_sets: list[Blobs], p: Featur
             segs.extend(find_segments(blobs, idx, p.segment))
     detections = []
     if segs:
-        uv = [np.stack(s.image_points(), axis=1) for s in segs]
-        counts = np.cumsum([0] + [len(q) for q in uv])
-        uv_all = np.vstack(uv)
+        us, vs = zip(*(s.image_points() for s in segs))
+        counts = np.cumsum([0] + [len(q) for q in us])
+        uv_all = np.empty((int(counts[-1]), 2))
+        uv_all[:, 0] = np.concatenate(us)
+        uv_all[:, 1] = np.concatenate(vs)
         xy_all, ok_all = camera.image_to_plane(uv_all, 0.0)
         # ground_pieces of every segment, the point-wise work done once for all of them
         cam = camera.position

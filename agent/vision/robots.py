@@ -159,13 +159,14 @@ def detect_robots(camera: CameraModel, horizontal_blobs: Blobs, grid: np.ndarray
             r_feet = max(r_feet, int(feet_row // row_step))
         above = grid[max(0, r_torso): r_top, c0:c1]
         below = grid[r_bot: min(n_rows, r_bot + max(2, int(0.8 * (r_feet - r_bot)))), c0:c1]
-        body_above = float((above != _GREEN).mean()) if above.size else 0.0
-        body_below = float((below != _GREEN).mean()) if below.size else 0.0
+        # shares of samples (np.mean of the masks: counts over sizes)
+        body_above = np.count_nonzero(above != _GREEN) / above.size if above.size else 0.0
+        body_below = np.count_nonzero(below != _GREEN) / below.size if below.size else 0.0
         h_rows = max(2, int(round(1.5 * band_h / row_step)))
         near_above = grid[max(0, r_top - h_rows): r_top, c0:c1]
         near_below = grid[r_bot: r_bot + h_rows, c0:c1]
-        white_above = float((near_above == _WHITE).mean()) if near_above.size else 0.0
-        white_below = float((near_below == _WHITE).mean()) if near_below.size else 0.0
+        white_above = np.count_nonzero(near_above == _WHITE) / near_above.size if near_above.size else 0.0
+        white_below = np.count_nonzero(near_below == _WHITE) / near_below.size if near_below.size else 0.0
         white = (white_above >= p.min_white_above or cut_top) and (white_below >= p.min_white_below or cut_bottom)
         body = (body_above >= p.min_body_above or cut_top) and (body_below >= p.min_body_below or cut_bottom)
         if not body:
