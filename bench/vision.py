@@ -13,7 +13,8 @@ random scenes (the truth frames of a `field.mcap`, `--log`; without it a short o
 recorded first): for every truth frame and robot, the robots and ball in front of its camera are
 counted, and views with 3 or more in front, spread over the match, are rendered as that robot's
 camera saw them. Median and p90
-CPU per frame, next to the same figures for the random scenes.
+CPU per frame, next to the same figures for the random scenes, and the pipeline's median wall time
+per stage.
 """
 
 from __future__ import annotations
@@ -215,6 +216,7 @@ def _frame_costs(pairs, renderer, pipeline, rng, repeats: int) -> dict:
     from spl.camera import camera_in_ground
 
     render_cpu, pipe_cpu = [], []
+    stages: dict[str, list[float]] = {}
     for _ in range(max(1, repeats)):
         for scene, camera in pairs:
             c0 = time.thread_time()
@@ -224,10 +226,13 @@ def _frame_costs(pairs, renderer, pipeline, rng, repeats: int) -> dict:
             v = scene.robots[scene.viewer]
             cam = camera_in_ground(v.head_yaw, v.head_pitch, camera, v.torso_height)
             c0 = time.thread_time()
-            pipeline.process(frame, cam)
+            res = pipeline.process(frame, cam)
             pipe_cpu.append((time.thread_time() - c0) * 1000.0)
+            for name, ms in res.timings.items():
+                stages.setdefault(name, []).append(ms)
     stat = lambda xs: {"median_cpu": round(float(np.median(xs)), 3), "p90_cpu": round(float(np.percentile(xs, 90)), 3), "frames": len(xs)}  # noqa: E731
-    return {"render_ms": stat(render_cpu), "pipeline_ms": stat(pipe_cpu)}
+    return {"render_ms": stat(render_cpu), "pipeline_ms": stat(pipe_cpu),
+            "stage_median_wall_ms": {name: round(float(np.median(v)), 3) for name, v in stages.items()}}
 
 
 def run_match_scenes(args) -> dict:
