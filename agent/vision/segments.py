@@ -143,6 +143,12 @@ def find_segments(blobs: Blobs, indices: list[int] | np.ndarray,
     # begin at the first position with a larger start x (a gap <= 0 never extends a chain)
     first = np.maximum(np.searchsorted(np.asarray(xs), np.asarray(xe), side="right"),
                        np.arange(1, n_idx + 1)).tolist()
+    # every blob's root curve (`_curve_from_blob` without a fallback, all at once)
+    xe_a, s_end_a = blobs.xe[idx], blobs.slope_end[idx]
+    root_a = np.minimum(np.maximum(blobs.slope_rate[idx], -max_rate), max_rate) / 2.0
+    root_b = s_end_a - 2.0 * root_a * xe_a
+    root_c = blobs.ye[idx] - root_a * xe_a * xe_a - root_b * xe_a
+    root_a, root_b, root_c = root_a.tolist(), root_b.tolist(), root_c.tolist()
 
     def recurse(last: int, ca: float, cb: float, cc: float, support: int, budget: list[int]):
         best_chain: tuple[int, ...] = (last,)
@@ -179,8 +185,8 @@ def find_segments(blobs: Blobs, indices: list[int] | np.ndarray,
     for root in range(n_idx):
         if removed[root]:
             continue
-        init = _curve_from_blob(xe[root], ye[root], s_end[root], rate[root], n_runs[root], None, p)
-        chain, (ca, cb, cc), support = recurse(root, init.a, init.b, init.c, n_runs[root], [p.max_nodes])
+        chain, (ca, cb, cc), support = recurse(root, root_a[root], root_b[root], root_c[root], n_runs[root],
+                                               [p.max_nodes])
         span = xe[chain[-1]] - xs[chain[0]]
         if support >= p.min_runs and span >= p.min_span:
             for k in chain:
