@@ -185,20 +185,65 @@ def _circle_fit_rms(pts: np.ndarray) -> float:
     return float(np.sqrt(np.mean((np.hypot(u - uc, v - vc) - r) ** 2)))
 
 
-def _split_ranges(m: _Moments, i: int, j: int, p: FeatureParams, depth: int) -> list[tuple[int, int]]:
-    """`split_corners` on points i..j-1 of `m`: the pieces as (first, end) index ranges."""
-    n = j - i
-    if depth == 0 or n < 8:
-        return [(i, j)]
-    pts = m.pts
+def _chord(pts: np.ndarray, i: int, j: int) -> tuple[float, float, float, float] | None:
+    """(first point x, y, unit normal x, y) of the chord of points i..j-1; None when it is too short."""
     ax, ay = float(pts[i, 0]), float(pts[i, 1])
     chx, chy = float(pts[j - 1, 0]) - ax, float(pts[j - 1, 1]) - ay
     L = math.hypot(chx, chy)
     if L < 1e-6:
+        return None
+    return ax, ay, -chy / L, chx / L
+
+
+def _corners(m: _Moments, ranges: list[tuple[int, int]]) -> list[tuple[int, float] | None]:
+    """For each range of 8 or more points: the point farthest from its chord (offset in the range,
+    distance), as `_split_ranges` finds it, for all ranges in one pass; None for the others."""
+    pts = m.pts
+    out: list[tuple[int, float] | None] = [None] * len(ranges)
+    sel, chords = [], []
+    for r, (i, j) in enumerate(ranges):
+        if j - i >= 8:
+            c = _chord(pts, i, j)
+            if c is not None:
+                sel.append(r)
+                chords.append(c)
+    if not sel:
+        return out
+    first = np.array([ranges[r][0] for r in sel])
+    lens = np.array([ranges[r][1] - ranges[r][0] for r in sel])
+    starts = np.concatenate([[0], np.cumsum(lens)[:-1]])
+    group = np.repeat(np.arange(len(sel)), lens)
+    index = np.arange(int(lens.sum())) - starts[group] + first[group]
+    ax, ay, nx, ny = (np.repeat(np.array(c), lens) for c in zip(*chords))
+    dev = np.abs((pts[index, 0] - ax) * nx + (pts[index, 1] - ay) * ny)
+    order = np.lexsort((-dev, group))  # per range, the first of its largest distances first
+    best = order[starts]
+    for r, k, d in zip(sel, (best - starts).tolist(), dev[best].tolist()):
+        out[r] = (k, d)
+    return out
+
+
+def _split_ranges(m: _Moments, i: int, j: int, p: FeatureParams, depth: int,
+                  corner: tuple[int, float] | None | bool = False) -> list[tuple[int, int]]:
+    """`split_corners` on points i..j-1 of `m`: the pieces as (first, end) index ranges (`corner`:
+    this range's `_corners` entry when known)."""
+    n = j - i
+    if depth == 0 or n < 8:
         return [(i, j)]
-    dev = np.abs((pts[i:j, 0] - ax) * (-chy / L) + (pts[i:j, 1] - ay) * (chx / L))
-    k = int(np.argmax(dev))
-    if dev[k] < p.corner_deviation or k < 3 or k > n - 4:
+    pts = m.pts
+    if corner is False:
+        c = _chord(pts, i, j)
+        if c is None:
+            return [(i, j)]
+        ax, ay, nx, ny = c
+        dev = np.abs((pts[i:j, 0] - ax) * nx + (pts[i:j, 1] - ay) * ny)
+        k = int(np.argmax(dev))
+        dev_k = float(dev[k])
+    elif corner is None:
+        return [(i, j)]
+    else:
+        k, dev_k = corner
+    if dev_k < p.corner_deviation or k < 3 or k > n - 4:
         return [(i, j)]
     n_left, n_right = k + 1, n - k
     _, _, d1x, d1y, r1 = m.line_fit(i, i + k + 1)
@@ -236,20 +281,37 @@ def ground_pieces(seg: LineSegment, xy: np.ndarray, ok: np.ndarray, camera: Came
 def _pieces(m: _Moments, first: int, end: int, uk: np.ndarray, vk: np.ndarray, camera: CameraModel,
             p: FeatureParams) -> list[LineDetection]:
     """`ground_pieces` of the ground points first..end-1 of `m` (image points uk, vk alongside)."""
+    return _pieces_all(m, [(first, end)], uk, vk, camera, p)
+
+
+def _pieces_all(m: _Moments, bounds: list[tuple[int, int]], uk: np.ndarray, vk: np.ndarray, camera: CameraModel,
+                p: FeatureParams) -> list[LineDetection]:
+    """`_pieces` of every segment `bounds` (ranges of `m`), in order; the corner search of the
+    whole segments and the pieces' extents along their lines are computed for all at once."""
     cam = camera.position
     cam_x, cam_y = float(cam[0]), float(cam[1])
     pts_all = m.pts
+    ranges = []
+    for (i, j), corner in zip(bounds, _corners(m, bounds)):
+        ranges.extend(r for r in _split_ranges(m, i, j, p, 2, corner) if r[1] - r[0] >= 2)
+    if not ranges:
+        return []
+    fits = [m.line_fit(i, j) for i, j in ranges]
+    # t along each piece's line: (x - cx) dx + (y - cy) dy per point, min and max per piece
+    lens = np.array([j - i for i, j in ranges])
+    starts = np.concatenate([[0], np.cumsum(lens)[:-1]])
+    group = np.repeat(np.arange(len(ranges)), lens)
+    index = np.arange(int(lens.sum())) - starts[group] + np.array([i for i, _ in ranges])[group]
+    cx_a, cy_a, dx_a, dy_a = (np.repeat(np.array(c), lens) for c in list(zip(*fits))[:4])
+    t = (pts_all[index, 0] - cx_a) * dx_a + (pts_all[index, 1] - cy_a) * dy_a
+    t_mins = np.minimum.reduceat(t, starts).tolist()
+    t_maxs = np.maximum.reduceat(t, starts).tolist()
     out = []
-    for i, j in _split_ranges(m, first, end, p, 2):
+    for (i, j), (cx, cy, dx, dy, line_rms), t_min, t_max in zip(ranges, fits, t_mins, t_maxs):
         n = j - i
-        if n < 2:
-            continue
         pts = pts_all[i:j]
-        cx, cy, dx, dy, line_rms = m.line_fit(i, j)
         dist = math.hypot(cx - cam_x, cy - cam_y)
         tol = p.fit_tolerance + p.fit_tolerance_per_mm * dist
-        t = (pts[:, 0] - cx) * dx + (pts[:, 1] - cy) * dy
-        t_min, t_max = float(t.min()), float(t.max())
         length = t_max - t_min
         half_angle = 0.0
         kind = "line"
@@ -456,9 +518,7 @@ def detect_field_features(camera: CameraModel, blob_sets: list[Blobs], p: Featur
                 starts = np.cumsum([0] + [b - a for a, b in bounds])
                 bounds = [(int(starts[k]), int(starts[k + 1])) for k in range(len(bounds))]
                 firsts = starts[:-1]
-            m = _Moments(pts, firsts)
-            for a, b in bounds:
-                detections.extend(_pieces(m, a, b, uk, vk, camera, p))
+            detections = _pieces_all(_Moments(pts, firsts), bounds, uk, vk, camera, p)
     curves = [d for d in detections if d.kind == "curve"]
     lines = _merge_lines([d for d in detections if d.kind == "line"], p)
     circle = find_circle(curves, lines, p)
