@@ -488,9 +488,9 @@ def detect_field_features(camera: CameraModel, blob_sets: list[Blobs], p: Featur
         idx = np.flatnonzero(blobs.colour == Colour.WHITE)
         if exclude and len(idx):
             cu, cv = blobs.centres_image(idx)
-            inside = np.zeros(len(idx), dtype=bool)
-            for (a, b, c, d) in exclude:
-                inside |= (a <= cu) & (cu <= c) & (b <= cv) & (cv <= d)
+            box = np.array(exclude, dtype=float)  # (boxes, 4): u0, v0, u1, v1
+            cu, cv = cu[:, None], cv[:, None]
+            inside = ((box[:, 0] <= cu) & (cu <= box[:, 2]) & (box[:, 1] <= cv) & (cv <= box[:, 3])).any(axis=1)
             idx = idx[~inside].astype(np.int64)
         if len(idx):
             segs.extend(find_segments(blobs, idx, p.segment))
