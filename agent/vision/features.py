@@ -323,7 +323,7 @@ def _pieces_all(m: _Moments, bounds: list[tuple[int, int]], uk: np.ndarray, vk: 
             half_angle = _angle_between((d1x, d1y), (d2x, d2y))
             if half_angle > p.curve_angle:
                 kind = "curve"
-                circle = circle_through(pts[0], pts[mid], pts[-1])
+                circle = circle_through(*pts[[0, mid, -1]].tolist())  # as Python floats (same values)
         if kind == "line" and line_rms > tol:
             continue  # neither straight nor a clean arc: not a field marking
         if kind == "curve" and _circle_fit_rms(pts) > tol:
