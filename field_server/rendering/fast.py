@@ -166,7 +166,7 @@ class FastRenderer:
         """Every label's colour under the scene's light; one object per light and materials (a
         robot's camera keeps its light, so its palette and the robots' colour rows are reused)."""
         light = scene.lighting
-        key = (tuple(light.cast), light.brightness, tuple(sorted(scene.materials.items())))
+        key = (tuple(light.cast), light.brightness, tuple((k, tuple(v)) for k, v in sorted(scene.materials.items())))
         pal = self._palettes.get(key)
         if pal is None:
             gain = np.array(light.cast, dtype=float) * light.brightness
