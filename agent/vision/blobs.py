@@ -258,7 +258,8 @@ def form_blobs(runs: Runs, colours: tuple[int, ...] | None = None, width_ratio: 
     first_i = offsets[:-1]
     last_i = offsets[1:] - 1
     x = runs.x.astype(float)
-    y = runs.y_centre.astype(float)
+    y_start, y_end = runs.y_start, runs.y_end
+    y = ((y_start + y_end) * 0.5).astype(float)  # runs.y_centre
     length = runs.length.astype(float)
     k = np.minimum(slope_span, counts - 1)
     a_s, b_s = first_i, first_i + k
@@ -271,8 +272,8 @@ def form_blobs(runs: Runs, colours: tuple[int, ...] | None = None, width_ratio: 
     mid_e = (x[a_e] + x[b_e]) / 2
     curved = (counts >= 2 * slope_span + 1) & (mid_e > mid_s)
     rate = np.where(curved, (slope_e - slope_s) / np.maximum(mid_e - mid_s, 1e-9), 0.0)
-    y0 = runs.y_start.astype(float)
-    y1 = runs.y_end.astype(float)
+    y0 = y_start.astype(float)
+    y1 = y_end.astype(float)
     return Blobs(
         colour=runs.colour[first_i].astype(np.int64),
         n_runs=counts,
