@@ -346,17 +346,14 @@ def _crossbar_side(top_u: float, top_v: float, width: float, horizontal_blobs: B
     """Where a crossbar leaves the post's top - "left" post (bar to the right), "right", or "none" -
     and the rows of the bar's top and bottom edges there."""
     reach = width + 2.0 * horizontal_blobs.runs.line_step  # blob columns lie on the scan lines
-    hb = horizontal_blobs
-    fam = np.flatnonzero(np.isin(hb.colour, COLOUR_FAMILY[colour]))
-    # the first blob of the family whose box (`bbox_image`) is a bar's at the post's top
-    u0s, u1s = hb.x_min[fam].astype(float), hb.x_max[fam].astype(float) + hb.runs.line_step - 1
-    v0s, v1s = hb.y_min[fam].astype(float), hb.y_max[fam].astype(float)
-    if not hb.from_vertical_runs:
-        u0s, v0s, u1s, v1s = v0s, u0s, v1s, u1s
-    ok = ~(u1s - u0s < 3 * width) & ~((v1s < top_v - 2 * width - 6) | (v0s > top_v + 6)) \
-        & ~((u0s > top_u + reach) | (u1s < top_u - reach))
-    for i in fam[ok][:1].tolist():
-        u0, v0, u1, v1 = horizontal_blobs.bbox_image(i)
+    for i in np.flatnonzero(np.isin(horizontal_blobs.colour, COLOUR_FAMILY[colour])):
+        u0, v0, u1, v1 = horizontal_blobs.bbox_image(int(i))
+        if u1 - u0 < 3 * width:
+            continue
+        if v1 < top_v - 2 * width - 6 or v0 > top_v + 6:
+            continue
+        if u0 > top_u + reach or u1 < top_u - reach:
+            continue
         mid = (u0 + u1) / 2
         # the bar's edges where it meets the post (a receding bar slopes across the image)
         runs = horizontal_blobs.runs
