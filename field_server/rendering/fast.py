@@ -191,7 +191,12 @@ class FastRenderer:
         return np.rint(out, out=out).astype(np.int32)
 
     def _project_groups(self, polys: np.ndarray, bounds: list[int]) -> list[list[np.ndarray]]:
-        """`_project_polys` of the groups polys[bounds[k]:bounds[k + 1]], computed in one pass."""
+        """World polygons (P, N, 3) -> fixed-point image polygons, culled and clipped to the view,
+        for each group polys[bounds[k]:bounds[k + 1]] (all groups in one pass).
+
+        Clipping is against the near plane and a guard band around the image (`GUARD` px on every
+        side), so the polygons handed to OpenCV stay within a few image sizes: the clipped edges lie
+        outside the image and the pixels inside it are those of the unclipped polygon."""
         cv_pts = self._to_cv(polys.reshape(-1, 3)).reshape(polys.shape)
         d = cv_pts @ self._view_planes[:, :3].T + self._view_planes[:, 3]  # (P, N, 5) signed plane values
         inside = d >= 0.0
@@ -224,14 +229,6 @@ class FastRenderer:
                 k_clip += 1
             out.append(group)
         return out
-
-    def _project_polys(self, polys: np.ndarray) -> list[np.ndarray]:
-        """World polygons (P, N, 3) -> fixed-point image polygons, culled and clipped to the view.
-
-        Clipping is against the near plane and a guard band around the image (`GUARD` px on every
-        side), so the polygons handed to OpenCV stay within a few image sizes: the clipped edges lie
-        outside the image and the pixels inside it are those of the unclipped polygon."""
-        return self._project_groups(polys, [0, len(polys)])[0]
 
     def _fill(self, polys: list[np.ndarray], colour, label: int) -> None:
         if not polys:
@@ -394,9 +391,6 @@ class FastRenderer:
         lab = self._lab
         self._img = self._lab = None
         return yuyv, lab
-
-    def _draw_robot(self, r, dist: float, pal) -> None:
-        self._draw_prepared(self._prepare_robots([(r, dist)], pal), 0)
 
     def _prepare_robots(self, robots: list, pal) -> dict:
         """What `_draw_prepared` draws for each robot of `robots` ((robot, distance) pairs): the
