@@ -74,8 +74,8 @@ def line_run_mask(runs: Runs, camera: CameraModel, p: FeatureParams) -> np.ndarr
 
 def _angle_between(d1, d2) -> float:
     """Angle between two directions, ignoring their sense (0..pi/2)."""
-    x1, y1 = d1
-    x2, y2 = d2
+    x1, y1 = float(d1[0]), float(d1[1])
+    x2, y2 = float(d2[0]), float(d2[1])
     n = math.hypot(x1, y1) * math.hypot(x2, y2)
     if n < 1e-12:
         return 0.0
@@ -104,161 +104,67 @@ def fit_circle_fixed_radius(points: np.ndarray, radius: float, centre: tuple[flo
         r = np.maximum(r, 1e-6)
         res = r - radius
         jac = -d / r[:, None]
-        # the least-squares step from the 2 x 2 normal equations (lstsq when they are singular)
-        jx, jy = jac[:, 0], jac[:, 1]
-        sxx, syy, sxy = float(jx @ jx), float(jy @ jy), float(jx @ jy)
-        gx, gy = -float(jx @ res), -float(jy @ res)
-        det = sxx * syy - sxy * sxy
-        if det > 1e-12 * sxx * syy:
-            step = np.array([(gx * syy - gy * sxy) / det, (gy * sxx - gx * sxy) / det])
-        else:
-            step, *_ = np.linalg.lstsq(jac, -res, rcond=None)
+        step, *_ = np.linalg.lstsq(jac, -res, rcond=None)
         c = c + step
-        if math.hypot(step[0], step[1]) < 0.1:
+        if np.linalg.norm(step) < 0.1:
             break
     res = np.linalg.norm(points - c, axis=1) - radius
     return float(c[0]), float(c[1]), float(np.sqrt(np.mean(res ** 2)))
 
 
-class _Moments:
-    """Prefix sums of the first and second moments of ordered point lists (one or several
-    polylines one after another, `starts` their first indices): the least-squares line of any run
-    of consecutive points of one polyline in constant time (what corner splitting and the half fits
-    ask for, many times per segment). Points are taken relative to their polyline's mean, so the
-    sums stay small."""
-
-    def __init__(self, pts: np.ndarray, starts: np.ndarray | None = None):
-        self.pts = pts
-        n = len(pts)
-        m = np.empty((n + 1, 5))
-        m[0] = 0.0
-        q = m[1:, :2]
-        if starts is None:
-            ref = (float(pts[:, 0].sum()) / n, float(pts[:, 1].sum()) / n)
-            np.subtract(pts, ref, out=q)
-            self.refx, self.refy = [ref[0]] * n, [ref[1]] * n
-        else:
-            counts = np.diff(np.append(starts, n))
-            refs = np.repeat(np.add.reduceat(pts, starts, axis=0) / counts[:, None], counts, axis=0)
-            np.subtract(pts, refs, out=q)
-            self.refx, self.refy = refs.T.tolist()
-        np.multiply(q, q, out=m[1:, 2:4])
-        np.multiply(q[:, 0], q[:, 1], out=m[1:, 4])
-        np.cumsum(m, axis=0, out=m)
-        self.sx, self.sy, self.sxx, self.syy, self.sxy = m.T.tolist()
-
-    def line_fit(self, i: int, j: int) -> tuple[float, float, float, float, float]:
-        """Points i..j-1: (centre x, centre y, direction x, direction y, rms perpendicular residual)."""
-        n = j - i
-        sx, sy = self.sx[j] - self.sx[i], self.sy[j] - self.sy[i]
-        mx, my = sx / n, sy / n
-        cxx = self.sxx[j] - self.sxx[i] - sx * mx
-        cyy = self.syy[j] - self.syy[i] - sy * my
-        cxy = self.sxy[j] - self.sxy[i] - sx * my
-        phi = 0.5 * math.atan2(2.0 * cxy, cxx - cyy)
-        c, s = math.cos(phi), math.sin(phi)
-        ss = s * s * cxx - 2.0 * s * c * cxy + c * c * cyy
-        return (self.refx[i] + mx, self.refy[i] + my, c, s, math.sqrt(max(ss, 0.0) / n))
-
-
 def _line_fit(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """(centre, unit direction, rms perpendicular residual) of the least-squares line."""
-    cx, cy, dx, dy, rms = _Moments(pts).line_fit(0, len(pts))
-    return np.array([cx, cy]), np.array([dx, dy]), rms
+    centre = pts.mean(axis=0)
+    d = pts - centre
+    sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
+    phi = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
+    direction = np.array([math.cos(phi), math.sin(phi)])
+    normal = np.array([-direction[1], direction[0]])
+    rms = float(np.sqrt(np.mean((d @ normal) ** 2)))
+    return centre, direction, rms
 
 
 def _circle_fit_rms(pts: np.ndarray) -> float:
-    """RMS radial residual of the algebraic (Kasa) circle fit (solved about the points' mean, where
-    its normal equations reduce to 2 x 2)."""
-    n = len(pts)
-    d = pts - pts.mean(axis=0)
-    u, v = d[:, 0], d[:, 1]
-    z = u * u + v * v
-    suu, svv, suv = float(u @ u), float(v @ v), float(u @ v)
-    suz, svz = float(u @ z), float(v @ z)
-    det = suu * svv - suv * suv
-    if not det > 1e-12 * suu * svv:
-        return math.inf  # collinear: no circle
-    uc = 0.5 * (suz * svv - svz * suv) / det
-    vc = 0.5 * (svz * suu - suz * suv) / det
-    r = math.sqrt(uc * uc + vc * vc + (suu + svv) / n)
-    return float(np.sqrt(np.mean((np.hypot(u - uc, v - vc) - r) ** 2)))
+    """RMS radial residual of the algebraic (Kasa) circle fit."""
+    a = np.column_stack([pts, np.ones(len(pts))])
+    rhs = (pts ** 2).sum(axis=1)
+    sol, *_ = np.linalg.lstsq(a, rhs, rcond=None)
+    cx, cy = sol[0] / 2, sol[1] / 2
+    r2 = sol[2] + cx * cx + cy * cy
+    if r2 <= 0:
+        return math.inf
+    return float(np.sqrt(np.mean((np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - math.sqrt(r2)) ** 2)))
 
 
-def _chord(pts: np.ndarray, i: int, j: int) -> tuple[float, float, float, float] | None:
-    """(first point x, y, unit normal x, y) of the chord of points i..j-1; None when it is too short."""
-    ax, ay = float(pts[i, 0]), float(pts[i, 1])
-    chx, chy = float(pts[j - 1, 0]) - ax, float(pts[j - 1, 1]) - ay
-    L = math.hypot(chx, chy)
-    if L < 1e-6:
-        return None
-    return ax, ay, -chy / L, chx / L
-
-
-def _corners(m: _Moments, ranges: list[tuple[int, int]]) -> list[tuple[int, float] | None]:
-    """For each range of 8 or more points: the point farthest from its chord (offset in the range,
-    distance), as `_split_ranges` finds it, for all ranges in one pass; None for the others."""
-    pts = m.pts
-    out: list[tuple[int, float] | None] = [None] * len(ranges)
-    sel, chords = [], []
-    for r, (i, j) in enumerate(ranges):
-        if j - i >= 8:
-            c = _chord(pts, i, j)
-            if c is not None:
-                sel.append(r)
-                chords.append(c)
-    if not sel:
-        return out
-    first = np.array([ranges[r][0] for r in sel])
-    lens = np.array([ranges[r][1] - ranges[r][0] for r in sel])
-    starts = np.concatenate([[0], np.cumsum(lens)[:-1]])
-    group = np.repeat(np.arange(len(sel)), lens)
-    index = np.arange(int(lens.sum())) - starts[group] + first[group]
-    ax, ay, nx, ny = (np.repeat(np.array(c), lens) for c in zip(*chords))
-    dev = np.abs((pts[index, 0] - ax) * nx + (pts[index, 1] - ay) * ny)
-    order = np.lexsort((-dev, group))  # per range, the first of its largest distances first
-    best = order[starts]
-    for r, k, d in zip(sel, (best - starts).tolist(), dev[best].tolist()):
-        out[r] = (k, d)
-    return out
-
-
-def _split_ranges(m: _Moments, i: int, j: int, p: FeatureParams, depth: int,
-                  corner: tuple[int, float] | None | bool = False) -> list[tuple[int, int]]:
-    """`split_corners` on points i..j-1 of `m`: the pieces as (first, end) index ranges (`corner`:
-    this range's `_corners` entry when known)."""
+def _split_ranges(pts: np.ndarray, i: int, j: int, p: FeatureParams, depth: int) -> list[tuple[int, int]]:
+    """`split_corners` on points i..j-1 of `pts`: the pieces as (first, end) index ranges (the
+    pieces are slices of `pts`, so no copies are made)."""
     n = j - i
     if depth == 0 or n < 8:
         return [(i, j)]
-    pts = m.pts
-    if corner is False:
-        c = _chord(pts, i, j)
-        if c is None:
-            return [(i, j)]
-        ax, ay, nx, ny = c
-        dev = np.abs((pts[i:j, 0] - ax) * nx + (pts[i:j, 1] - ay) * ny)
-        k = int(np.argmax(dev))
-        dev_k = float(dev[k])
-    elif corner is None:
+    seg = pts[i:j]
+    a, b = seg[0], seg[-1]
+    chord = b - a
+    L = float(np.hypot(*chord))
+    if L < 1e-6:
         return [(i, j)]
-    else:
-        k, dev_k = corner
-    if dev_k < p.corner_deviation or k < 3 or k > n - 4:
+    normal = np.array([-chord[1], chord[0]]) / L
+    dev = np.abs((seg - a) @ normal)
+    k = int(np.argmax(dev))
+    if dev[k] < p.corner_deviation or k < 3 or k > n - 4:
         return [(i, j)]
     n_left, n_right = k + 1, n - k
-    _, _, d1x, d1y, r1 = m.line_fit(i, i + k + 1)
-    _, _, d2x, d2y, r2 = m.line_fit(i + k, j)
+    _, d1, r1 = _line_fit(seg[: k + 1])
+    _, d2, r2 = _line_fit(seg[k:])
     two_lines = math.sqrt((r1 * r1 * n_left + r2 * r2 * n_right) / (n_left + n_right))
-    if _angle_between((d1x, d1y), (d2x, d2y)) < p.corner_angle or two_lines >= _circle_fit_rms(pts[i:j]):
+    if _angle_between(d1, d2) < p.corner_angle or two_lines >= _circle_fit_rms(seg):
         return [(i, j)]
-    return _split_ranges(m, i, i + k + 1, p, depth - 1) + _split_ranges(m, i + k, j, p, depth - 1)
+    return _split_ranges(pts, i, i + k + 1, p, depth - 1) + _split_ranges(pts, i + k, j, p, depth - 1)
 
 
 def split_corners(pts: np.ndarray, p: FeatureParams, depth: int = 2) -> list[np.ndarray]:
     """Split an ordered ground polyline at corners (two straight pieces fit better than a circle)."""
-    if depth == 0 or len(pts) < 8:
-        return [pts]
-    return [pts[i:j] for i, j in _split_ranges(_Moments(pts), 0, len(pts), p, depth)]
+    return [pts[i:j] for i, j in _split_ranges(pts, 0, len(pts), p, depth)]
 
 
 def ground_pieces(seg: LineSegment, xy: np.ndarray, ok: np.ndarray, camera: CameraModel,
@@ -274,68 +180,54 @@ def ground_pieces(seg: LineSegment, xy: np.ndarray, ok: np.ndarray, camera: Came
     # the points are in order along the segment already (x of the blob frame): a chain's blobs
     # follow each other along x, a blob's runs lie on successive scan lines
     pts_all = xy[keep]
-    uk, vk = u[keep], v[keep]
-    return _pieces(_Moments(pts_all), 0, len(pts_all), uk, vk, camera, p)
+    return _pieces_all(pts_all, [(0, len(pts_all))], u[keep], v[keep], camera, p)
 
 
-def _pieces(m: _Moments, first: int, end: int, uk: np.ndarray, vk: np.ndarray, camera: CameraModel,
-            p: FeatureParams) -> list[LineDetection]:
-    """`ground_pieces` of the ground points first..end-1 of `m` (image points uk, vk alongside)."""
-    return _pieces_all(m, [(first, end)], uk, vk, camera, p)
-
-
-def _pieces_all(m: _Moments, bounds: list[tuple[int, int]], uk: np.ndarray, vk: np.ndarray, camera: CameraModel,
-                p: FeatureParams) -> list[LineDetection]:
-    """`_pieces` of every segment `bounds` (ranges of `m`), in order; the corner search of the
-    whole segments and the pieces' extents along their lines are computed for all at once."""
+def _pieces_all(pts_all: np.ndarray, bounds: list[tuple[int, int]], uk: np.ndarray, vk: np.ndarray,
+                camera: CameraModel, p: FeatureParams) -> list[LineDetection]:
+    """`ground_pieces` of every segment `bounds` (ranges of the ground points `pts_all`, image
+    points uk, vk alongside), in order."""
     cam = camera.position
     cam_x, cam_y = float(cam[0]), float(cam[1])
-    pts_all = m.pts
-    ranges = []
-    for (i, j), corner in zip(bounds, _corners(m, bounds)):
-        ranges.extend(r for r in _split_ranges(m, i, j, p, 2, corner) if r[1] - r[0] >= 2)
-    if not ranges:
-        return []
-    fits = [m.line_fit(i, j) for i, j in ranges]
-    # t along each piece's line: (x - cx) dx + (y - cy) dy per point, min and max per piece
-    lens = np.array([j - i for i, j in ranges])
-    starts = np.concatenate([[0], np.cumsum(lens)[:-1]])
-    group = np.repeat(np.arange(len(ranges)), lens)
-    index = np.arange(int(lens.sum())) - starts[group] + np.array([i for i, _ in ranges])[group]
-    cx_a, cy_a, dx_a, dy_a = (np.repeat(np.array(c), lens) for c in list(zip(*fits))[:4])
-    t = (pts_all[index, 0] - cx_a) * dx_a + (pts_all[index, 1] - cy_a) * dy_a
-    t_mins = np.minimum.reduceat(t, starts).tolist()
-    t_maxs = np.maximum.reduceat(t, starts).tolist()
     out = []
-    for (i, j), (cx, cy, dx, dy, line_rms), t_min, t_max in zip(ranges, fits, t_mins, t_maxs):
-        n = j - i
-        pts = pts_all[i:j]
-        dist = math.hypot(cx - cam_x, cy - cam_y)
-        tol = p.fit_tolerance + p.fit_tolerance_per_mm * dist
-        length = t_max - t_min
-        half_angle = 0.0
-        kind = "line"
-        circle = None
-        if n >= p.min_curve_points and length >= p.min_curve_length:
-            mid = n // 2
-            _, _, d1x, d1y, _ = m.line_fit(i, i + mid + 1)
-            _, _, d2x, d2y, _ = m.line_fit(i + mid, j)
-            half_angle = _angle_between((d1x, d1y), (d2x, d2y))
-            if half_angle > p.curve_angle:
-                kind = "curve"
-                circle = circle_through(*pts[[0, mid, -1]].tolist())  # as Python floats (same values)
-        if kind == "line" and line_rms > tol:
-            continue  # neither straight nor a clean arc: not a field marking
-        if kind == "curve" and _circle_fit_rms(pts) > tol:
-            continue
-        sigma = 0.04 * dist + dist * dist / max(cam[2], 100.0) / camera.intrinsics.fx + 15.0
-        if kind == "line":
-            x1, y1, x2, y2 = cx + dx * t_min, cy + dy * t_min, cx + dx * t_max, cy + dy * t_max
-        else:
-            x1, y1, x2, y2 = float(pts[0, 0]), float(pts[0, 1]), float(pts[-1, 0]), float(pts[-1, 1])
-        out.append(LineDetection(kind=kind, x1=x1, y1=y1, x2=x2, y2=y2,
-                                 sigma=float(sigma), half_angle=half_angle, image_u=uk[i:j], image_v=vk[i:j],
-                                 ground=pts, circle=circle))
+    for first, end in bounds:
+        for i, j in _split_ranges(pts_all, first, end, p, 2):
+            n = j - i
+            if n < 2:
+                continue
+            pts = pts_all[i:j]
+            centre, direction, line_rms = _line_fit(pts)
+            dist = math.hypot(centre[0] - cam_x, centre[1] - cam_y)
+            tol = p.fit_tolerance + p.fit_tolerance_per_mm * dist
+            t = (pts - centre) @ direction
+            t_min, t_max = t.min(), t.max()
+            length = float(t_max - t_min)
+            half_angle = 0.0
+            kind = "line"
+            circle = None
+            if n >= p.min_curve_points and length >= p.min_curve_length:
+                mid = n // 2
+                _, d1, _ = _line_fit(pts[: mid + 1])
+                _, d2, _ = _line_fit(pts[mid:])
+                half_angle = _angle_between(d1, d2)
+                if half_angle > p.curve_angle:
+                    kind = "curve"
+                    circle = circle_through(*pts[[0, mid, -1]].tolist())  # as Python floats (same values)
+            if kind == "line" and line_rms > tol:
+                continue  # neither straight nor a clean arc: not a field marking
+            if kind == "curve" and _circle_fit_rms(pts) > tol:
+                continue
+            sigma = 0.04 * dist + dist * dist / max(cam[2], 100.0) / camera.intrinsics.fx + 15.0
+            if kind == "line":
+                cx, cy = centre.tolist()
+                dx, dy = direction.tolist()
+                t_min, t_max = float(t_min), float(t_max)
+                x1, y1, x2, y2 = cx + dx * t_min, cy + dy * t_min, cx + dx * t_max, cy + dy * t_max
+            else:
+                x1, y1, x2, y2 = float(pts[0, 0]), float(pts[0, 1]), float(pts[-1, 0]), float(pts[-1, 1])
+            out.append(LineDetection(kind=kind, x1=x1, y1=y1, x2=x2, y2=y2,
+                                     sigma=float(sigma), half_angle=half_angle, image_u=uk[i:j], image_v=vk[i:j],
+                                     ground=pts, circle=circle))
     return out
 
 
@@ -511,14 +403,7 @@ def detect_field_features(camera: CameraModel, blob_sets: list[Blobs], p: Featur
         uk, vk = uv_all[keep, 0], uv_all[keep, 1]
         bounds = [(kept[k], kept[k + 1]) for k in range(len(segs)) if kept[k + 1] - kept[k] >= 2]
         if bounds:
-            firsts = np.array([a for a, _ in bounds])
-            sel = np.concatenate([np.arange(a, b) for a, b in bounds]) if len(bounds) < len(segs) else None
-            if sel is not None:  # segments with fewer than 2 points left out of the moments
-                pts, uk, vk = pts[sel], uk[sel], vk[sel]
-                starts = np.cumsum([0] + [b - a for a, b in bounds])
-                bounds = [(int(starts[k]), int(starts[k + 1])) for k in range(len(bounds))]
-                firsts = starts[:-1]
-            detections = _pieces_all(_Moments(pts, firsts), bounds, uk, vk, camera, p)
+            detections = _pieces_all(pts, bounds, uk, vk, camera, p)
     curves = [d for d in detections if d.kind == "curve"]
     lines = _merge_lines([d for d in detections if d.kind == "line"], p)
     circle = find_circle(curves, lines, p)

@@ -78,14 +78,6 @@ def _segment_runs(s: LineSegment, blobs: Blobs) -> tuple[np.ndarray, np.ndarray,
             (r.end[sl] * ss + ss - 1).astype(float))
 
 
-def _fit1(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Least-squares line y = k x + d as [k, d] (`np.polyfit(x, y, 1)` in closed form; x not all equal)."""
-    mx, my = float(x.mean()), float(y.mean())
-    dx = x - mx
-    k = float(dx @ (y - my)) / float(dx @ dx)
-    return np.array([k, my - k * mx])
-
-
 def _median(a: np.ndarray) -> float:
     """`np.median` of a short 1-D array (the same value: the middle element, or the mean of the two)."""
     n = len(a)
@@ -111,7 +103,7 @@ def _finish(g: dict, row_step: int) -> dict:
     g["u"] = (u0 + u1) / 2.0
     g["top"], g["bottom"] = float(v.min()) - row_step / 2, float(v.max()) + row_step / 2
     g["width"] = float(_median(u1 - u0 + 1.0))
-    g["fit"] = _fit1(v, g["u"]) if np.ptp(v) > 0 else np.array([0.0, float(np.mean(g["u"]))])
+    g["fit"] = np.polyfit(v, g["u"], 1) if np.ptp(v) > 0 else np.array([0.0, float(np.mean(g["u"]))])
     return g
 
 
@@ -124,8 +116,6 @@ def _split_overlap(g: dict, row_step: int, col_step: int, p: GoalParams) -> list
     v, u0, u1 = v[order], u0[order], u1[order]
     # the near post alone: the lowest quarter of the rows (nearer posts stand lower in the image)
     low = v >= v.max() - 0.25 * np.ptp(v)
-    # np.polyfit here, not _fit1: the tests below compare pixel columns on the scan grid, where
-    # the fit's last bit can decide a tie (and so whether a region splits)
     fit_l = np.polyfit(v[low], u0[low], 1) if np.ptp(v[low]) > 0 else np.array([0.0, float(_median(u0[low]))])
     fit_r = np.polyfit(v[low], u1[low], 1) if np.ptp(v[low]) > 0 else np.array([0.0, float(_median(u1[low]))])
     w_near = float(_median(u1[low] - u0[low] + 1.0))
@@ -166,7 +156,7 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
         if bottom - top < thick and top > row_step and bottom < height - row_step:
             continue  # wider than tall: a crossbar, not a post
         c = (u0 + u1) / 2.0
-        fit = _fit1(v, c) if np.ptp(v) > 0 else np.array([0.0, float(np.mean(c))])
+        fit = np.polyfit(v, c, 1) if np.ptp(v) > 0 else np.array([0.0, float(np.mean(c))])
         for g in groups:
             if g["colour"] != s.colour:
                 continue
@@ -189,7 +179,7 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
         # keep the rows on the post's axis (drop a crossbar the region may have run into)
         if len(g["v"]) >= 4:
             low = g["v"] >= _median(g["v"])
-            axis = _fit1(g["v"][low], g["u"][low]) if np.ptp(g["v"][low]) > 0 else g["fit"]
+            axis = np.polyfit(g["v"][low], g["u"][low], 1) if np.ptp(g["v"][low]) > 0 else g["fit"]
             on_axis = np.abs(g["u"] - _at(axis, g["v"])) <= max(g["width"], 4.0)
             if on_axis.sum() >= 2:
                 # the post goes on where a crossbar joins it (its rows widened, dropped here or
