@@ -113,14 +113,17 @@ def fit_circle_fixed_radius(points: np.ndarray, radius: float, centre: tuple[flo
 
 
 def _line_fit(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """(centre, unit direction, rms perpendicular residual) of the least-squares line."""
-    centre = pts.mean(axis=0)
+    """(centre, unit direction, rms perpendicular residual) of the least-squares line (the means
+    as np.mean computes them: the sum, divided by the count)."""
+    n = len(pts)
+    centre = np.add.reduce(pts, axis=0) / n
     d = pts - centre
     sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
     phi = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
-    direction = np.array([math.cos(phi), math.sin(phi)])
-    normal = np.array([-direction[1], direction[0]])
-    rms = float(np.sqrt(np.mean((d @ normal) ** 2)))
+    c, s = math.cos(phi), math.sin(phi)
+    direction = np.array([c, s])
+    normal = np.array([-s, c])
+    rms = math.sqrt(float(np.add.reduce((d @ normal) ** 2)) / n)
     return centre, direction, rms
 
 
@@ -133,16 +136,39 @@ def _circle_fit_rms(pts: np.ndarray) -> float:
     r2 = sol[2] + cx * cx + cy * cy
     if r2 <= 0:
         return math.inf
-    return float(np.sqrt(np.mean((np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - math.sqrt(r2)) ** 2)))
+    return math.sqrt(float(np.add.reduce((np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - math.sqrt(r2)) ** 2)) / len(pts))
 
 
-def _split_ranges(pts: np.ndarray, i: int, j: int, p: FeatureParams, depth: int) -> list[tuple[int, int]]:
-    """`split_corners` on points i..j-1 of `pts`: the pieces as (first, end) index ranges (the
-    pieces are slices of `pts`, so no copies are made)."""
+class _Fits:
+    """Line and circle fits of ranges i..j-1 of one point array, each computed once (corner
+    splitting and the pieces' classification ask for some ranges twice); the arithmetic of
+    `_line_fit` and `_circle_fit_rms` on the slice."""
+
+    def __init__(self, pts: np.ndarray):
+        self.pts = pts
+        self._lines: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, float]] = {}
+        self._circles: dict[tuple[int, int], float] = {}
+
+    def line(self, i: int, j: int) -> tuple[np.ndarray, np.ndarray, float]:
+        fit = self._lines.get((i, j))
+        if fit is None:
+            fit = self._lines[(i, j)] = _line_fit(self.pts[i:j])
+        return fit
+
+    def circle_rms(self, i: int, j: int) -> float:
+        rms = self._circles.get((i, j))
+        if rms is None:
+            rms = self._circles[(i, j)] = _circle_fit_rms(self.pts[i:j])
+        return rms
+
+
+def _split_ranges(fits: _Fits, i: int, j: int, p: FeatureParams, depth: int) -> list[tuple[int, int]]:
+    """`split_corners` on points i..j-1 of `fits.pts`: the pieces as (first, end) index ranges (the
+    pieces are slices of the points, so no copies are made)."""
     n = j - i
     if depth == 0 or n < 8:
         return [(i, j)]
-    seg = pts[i:j]
+    seg = fits.pts[i:j]
     a, b = seg[0], seg[-1]
     chord = b - a
     L = float(np.hypot(*chord))
@@ -154,17 +180,17 @@ def _split_ranges(pts: np.ndarray, i: int, j: int, p: FeatureParams, depth: int)
     if dev[k] < p.corner_deviation or k < 3 or k > n - 4:
         return [(i, j)]
     n_left, n_right = k + 1, n - k
-    _, d1, r1 = _line_fit(seg[: k + 1])
-    _, d2, r2 = _line_fit(seg[k:])
+    _, d1, r1 = fits.line(i, i + k + 1)
+    _, d2, r2 = fits.line(i + k, j)
     two_lines = math.sqrt((r1 * r1 * n_left + r2 * r2 * n_right) / (n_left + n_right))
-    if _angle_between(d1, d2) < p.corner_angle or two_lines >= _circle_fit_rms(seg):
+    if _angle_between(d1, d2) < p.corner_angle or two_lines >= fits.circle_rms(i, j):
         return [(i, j)]
-    return _split_ranges(pts, i, i + k + 1, p, depth - 1) + _split_ranges(pts, i + k, j, p, depth - 1)
+    return _split_ranges(fits, i, i + k + 1, p, depth - 1) + _split_ranges(fits, i + k, j, p, depth - 1)
 
 
 def split_corners(pts: np.ndarray, p: FeatureParams, depth: int = 2) -> list[np.ndarray]:
     """Split an ordered ground polyline at corners (two straight pieces fit better than a circle)."""
-    return [pts[i:j] for i, j in _split_ranges(pts, 0, len(pts), p, depth)]
+    return [pts[i:j] for i, j in _split_ranges(_Fits(pts), 0, len(pts), p, depth)]
 
 
 def ground_pieces(seg: LineSegment, xy: np.ndarray, ok: np.ndarray, camera: CameraModel,
@@ -189,14 +215,15 @@ def _pieces_all(pts_all: np.ndarray, bounds: list[tuple[int, int]], uk: np.ndarr
     points uk, vk alongside), in order."""
     cam = camera.position
     cam_x, cam_y = float(cam[0]), float(cam[1])
+    fits = _Fits(pts_all)
     out = []
     for first, end in bounds:
-        for i, j in _split_ranges(pts_all, first, end, p, 2):
+        for i, j in _split_ranges(fits, first, end, p, 2):
             n = j - i
             if n < 2:
                 continue
             pts = pts_all[i:j]
-            centre, direction, line_rms = _line_fit(pts)
+            centre, direction, line_rms = fits.line(i, j)
             dist = math.hypot(centre[0] - cam_x, centre[1] - cam_y)
             tol = p.fit_tolerance + p.fit_tolerance_per_mm * dist
             t = (pts - centre) @ direction
@@ -207,15 +234,15 @@ def _pieces_all(pts_all: np.ndarray, bounds: list[tuple[int, int]], uk: np.ndarr
             circle = None
             if n >= p.min_curve_points and length >= p.min_curve_length:
                 mid = n // 2
-                _, d1, _ = _line_fit(pts[: mid + 1])
-                _, d2, _ = _line_fit(pts[mid:])
+                _, d1, _ = fits.line(i, i + mid + 1)
+                _, d2, _ = fits.line(i + mid, j)
                 half_angle = _angle_between(d1, d2)
                 if half_angle > p.curve_angle:
                     kind = "curve"
                     circle = circle_through(*pts[[0, mid, -1]].tolist())  # as Python floats (same values)
             if kind == "line" and line_rms > tol:
                 continue  # neither straight nor a clean arc: not a field marking
-            if kind == "curve" and _circle_fit_rms(pts) > tol:
+            if kind == "curve" and fits.circle_rms(i, j) > tol:
                 continue
             sigma = 0.04 * dist + dist * dist / max(cam[2], 100.0) / camera.intrinsics.fx + 15.0
             if kind == "line":
