@@ -14,7 +14,7 @@ runs) and the rate of change of slope across the blob.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -138,21 +138,27 @@ class Blobs:
     """Index of each blob's first run in `runs` (length n_blobs + 1)."""
     from_vertical_runs: bool
     """True for HorizontalBlobs (x = column, y = row)."""
+    _centres: tuple[np.ndarray, np.ndarray] | None = field(default=None, init=False, repr=False, compare=False)
 
     def __len__(self) -> int:
         return len(self.colour)
+
+    def run_centres(self) -> tuple[np.ndarray, np.ndarray]:
+        """Centres (x, y) of all runs, in blob coordinates (computed once)."""
+        if self._centres is None:
+            r = self.runs
+            ss = r.sample_step
+            self._centres = ((r.line * r.line_step).astype(float), (r.start * ss + (r.end * ss + (ss - 1))) * 0.5)
+        return self._centres
 
     def run_slice(self, i: int) -> slice:
         return slice(int(self.offsets[i]), int(self.offsets[i + 1]))
 
     def points(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """Run centres (x, y) of blob i, in blob coordinates."""
-        r = self.runs
         a, b = int(self.offsets[i]), int(self.offsets[i + 1])
-        ss = r.sample_step
-        x = (r.line[a:b] * r.line_step).astype(float)
-        y = (r.start[a:b] * ss + (r.end[a:b] * ss + (ss - 1))) * 0.5
-        return x, y
+        x, y = self.run_centres()
+        return x[a:b], y[a:b]
 
     def centres_image(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Image (u, v) centres of the pixel boxes (`bbox_image`) of blobs `idx`."""
@@ -252,7 +258,8 @@ def form_blobs(runs: Runs, colours: tuple[int, ...] | None = None, width_ratio: 
     first_i = offsets[:-1]
     last_i = offsets[1:] - 1
     x = runs.x.astype(float)
-    y = runs.y_centre.astype(float)
+    y_start, y_end = runs.y_start, runs.y_end
+    y = ((y_start + y_end) * 0.5).astype(float)  # runs.y_centre
     length = runs.length.astype(float)
     k = np.minimum(slope_span, counts - 1)
     a_s, b_s = first_i, first_i + k
@@ -265,8 +272,8 @@ def form_blobs(runs: Runs, colours: tuple[int, ...] | None = None, width_ratio: 
     mid_e = (x[a_e] + x[b_e]) / 2
     curved = (counts >= 2 * slope_span + 1) & (mid_e > mid_s)
     rate = np.where(curved, (slope_e - slope_s) / np.maximum(mid_e - mid_s, 1e-9), 0.0)
-    y0 = runs.y_start.astype(float)
-    y1 = runs.y_end.astype(float)
+    y0 = y_start.astype(float)
+    y1 = y_end.astype(float)
     return Blobs(
         colour=runs.colour[first_i].astype(np.int64),
         n_runs=counts,

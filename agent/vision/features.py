@@ -63,8 +63,8 @@ def line_run_mask(runs: Runs, camera: CameraModel, p: FeatureParams) -> np.ndarr
     y = (runs.start[idx] + runs.end[idx] + 1) * (runs.sample_step * 0.5) - 0.5
     uv = np.stack([x, y], axis=1) if runs.vertical else np.stack([y, x], axis=1)
     xy, ok = camera.image_to_plane(uv, 0.0)
-    dist = np.where(ok, np.hypot(np.nan_to_num(xy[:, 0]) - camera.position[0],
-                                 np.nan_to_num(xy[:, 1]) - camera.position[1]), np.inf)
+    with np.errstate(invalid="ignore"):  # rows not on the ground are NaN: replaced by inf
+        dist = np.where(ok, np.hypot(xy[:, 0] - camera.position[0], xy[:, 1] - camera.position[1]), np.inf)
     rng = np.sqrt(dist ** 2 + camera.position[2] ** 2)
     expected = camera.intrinsics.fx * p.line_width / np.maximum(rng, 1.0)
     length = (runs.end[idx] - runs.start[idx] + 1) * runs.sample_step
@@ -113,14 +113,17 @@ def fit_circle_fixed_radius(points: np.ndarray, radius: float, centre: tuple[flo
 
 
 def _line_fit(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """(centre, unit direction, rms perpendicular residual) of the least-squares line."""
-    centre = pts.mean(axis=0)
+    """(centre, unit direction, rms perpendicular residual) of the least-squares line (the means
+    as np.mean computes them: the sum, divided by the count)."""
+    n = len(pts)
+    centre = np.add.reduce(pts, axis=0) / n
     d = pts - centre
     sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
     phi = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
-    direction = np.array([math.cos(phi), math.sin(phi)])
-    normal = np.array([-direction[1], direction[0]])
-    rms = float(np.sqrt(np.mean((d @ normal) ** 2)))
+    c, s = math.cos(phi), math.sin(phi)
+    direction = np.array([c, s])
+    normal = np.array([-s, c])
+    rms = math.sqrt(float(np.add.reduce((d @ normal) ** 2)) / n)
     return centre, direction, rms
 
 
@@ -133,31 +136,61 @@ def _circle_fit_rms(pts: np.ndarray) -> float:
     r2 = sol[2] + cx * cx + cy * cy
     if r2 <= 0:
         return math.inf
-    return float(np.sqrt(np.mean((np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - math.sqrt(r2)) ** 2)))
+    return math.sqrt(float(np.add.reduce((np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - math.sqrt(r2)) ** 2)) / len(pts))
+
+
+class _Fits:
+    """Line and circle fits of ranges i..j-1 of one point array, each computed once (corner
+    splitting and the pieces' classification ask for some ranges twice); the arithmetic of
+    `_line_fit` and `_circle_fit_rms` on the slice."""
+
+    def __init__(self, pts: np.ndarray):
+        self.pts = pts
+        self._lines: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, float]] = {}
+        self._circles: dict[tuple[int, int], float] = {}
+
+    def line(self, i: int, j: int) -> tuple[np.ndarray, np.ndarray, float]:
+        fit = self._lines.get((i, j))
+        if fit is None:
+            fit = self._lines[(i, j)] = _line_fit(self.pts[i:j])
+        return fit
+
+    def circle_rms(self, i: int, j: int) -> float:
+        rms = self._circles.get((i, j))
+        if rms is None:
+            rms = self._circles[(i, j)] = _circle_fit_rms(self.pts[i:j])
+        return rms
+
+
+def _split_ranges(fits: _Fits, i: int, j: int, p: FeatureParams, depth: int) -> list[tuple[int, int]]:
+    """`split_corners` on points i..j-1 of `fits.pts`: the pieces as (first, end) index ranges (the
+    pieces are slices of the points, so no copies are made)."""
+    n = j - i
+    if depth == 0 or n < 8:
+        return [(i, j)]
+    seg = fits.pts[i:j]
+    a, b = seg[0], seg[-1]
+    chord = b - a
+    L = float(np.hypot(*chord))
+    if L < 1e-6:
+        return [(i, j)]
+    normal = np.array([-chord[1], chord[0]]) / L
+    dev = np.abs((seg - a) @ normal)
+    k = int(np.argmax(dev))
+    if dev[k] < p.corner_deviation or k < 3 or k > n - 4:
+        return [(i, j)]
+    n_left, n_right = k + 1, n - k
+    _, d1, r1 = fits.line(i, i + k + 1)
+    _, d2, r2 = fits.line(i + k, j)
+    two_lines = math.sqrt((r1 * r1 * n_left + r2 * r2 * n_right) / (n_left + n_right))
+    if _angle_between(d1, d2) < p.corner_angle or two_lines >= fits.circle_rms(i, j):
+        return [(i, j)]
+    return _split_ranges(fits, i, i + k + 1, p, depth - 1) + _split_ranges(fits, i + k, j, p, depth - 1)
 
 
 def split_corners(pts: np.ndarray, p: FeatureParams, depth: int = 2) -> list[np.ndarray]:
     """Split an ordered ground polyline at corners (two straight pieces fit better than a circle)."""
-    n = len(pts)
-    if depth == 0 or n < 8:
-        return [pts]
-    a, b = pts[0], pts[-1]
-    chord = b - a
-    L = float(np.hypot(*chord))
-    if L < 1e-6:
-        return [pts]
-    normal = np.array([-chord[1], chord[0]]) / L
-    dev = np.abs((pts - a) @ normal)
-    k = int(np.argmax(dev))
-    if dev[k] < p.corner_deviation or k < 3 or k > n - 4:
-        return [pts]
-    left, right = pts[: k + 1], pts[k:]
-    _, d1, r1 = _line_fit(left)
-    _, d2, r2 = _line_fit(right)
-    two_lines = math.sqrt((r1 * r1 * len(left) + r2 * r2 * len(right)) / (len(left) + len(right)))
-    if _angle_between(d1, d2) < p.corner_angle or two_lines >= _circle_fit_rms(pts):
-        return [pts]
-    return split_corners(left, p, depth - 1) + split_corners(right, p, depth - 1)
+    return [pts[i:j] for i, j in _split_ranges(_Fits(pts), 0, len(pts), p, depth)]
 
 
 def ground_pieces(seg: LineSegment, xy: np.ndarray, ok: np.ndarray, camera: CameraModel,
@@ -170,47 +203,58 @@ def ground_pieces(seg: LineSegment, xy: np.ndarray, ok: np.ndarray, camera: Came
     keep[ok] = np.hypot(xy[ok, 0] - cam[0], xy[ok, 1] - cam[1]) < p.max_range
     if keep.sum() < 2:
         return []
-    # image order is the order along the segment (x of the blob frame)
-    order = np.argsort(u[keep] if seg.from_vertical_runs else v[keep], kind="stable")
-    pts_all = xy[keep][order]
-    uk, vk = u[keep][order], v[keep][order]
+    # the points are in order along the segment already (x of the blob frame): a chain's blobs
+    # follow each other along x, a blob's runs lie on successive scan lines
+    pts_all = xy[keep]
+    return _pieces_all(pts_all, [(0, len(pts_all))], u[keep], v[keep], camera, p)
+
+
+def _pieces_all(pts_all: np.ndarray, bounds: list[tuple[int, int]], uk: np.ndarray, vk: np.ndarray,
+                camera: CameraModel, p: FeatureParams) -> list[LineDetection]:
+    """`ground_pieces` of every segment `bounds` (ranges of the ground points `pts_all`, image
+    points uk, vk alongside), in order."""
+    cam = camera.position
+    cam_x, cam_y = float(cam[0]), float(cam[1])
+    fits = _Fits(pts_all)
     out = []
-    start = 0
-    for pts in split_corners(pts_all, p):
-        n = len(pts)
-        iu, iv = uk[start:start + n], vk[start:start + n]
-        start += n - 1
-        if n < 2:
-            continue
-        centre, direction, line_rms = _line_fit(pts)
-        dist = math.hypot(centre[0] - cam[0], centre[1] - cam[1])
-        tol = p.fit_tolerance + p.fit_tolerance_per_mm * dist
-        t = (pts - centre) @ direction
-        length = float(t.max() - t.min())
-        half_angle = 0.0
-        kind = "line"
-        circle = None
-        if n >= p.min_curve_points and length >= p.min_curve_length:
-            mid = n // 2
-            _, d1, _ = _line_fit(pts[: mid + 1])
-            _, d2, _ = _line_fit(pts[mid:])
-            half_angle = _angle_between(d1, d2)
-            if half_angle > p.curve_angle:
-                kind = "curve"
-                circle = circle_through(pts[0], pts[mid], pts[-1])
-        if kind == "line" and line_rms > tol:
-            continue  # neither straight nor a clean arc: not a field marking
-        if kind == "curve" and _circle_fit_rms(pts) > tol:
-            continue
-        sigma = 0.04 * dist + dist * dist / max(cam[2], 100.0) / camera.intrinsics.fx + 15.0
-        if kind == "line":
-            a = centre + direction * t.min()
-            b = centre + direction * t.max()
-        else:
-            a, b = pts[0], pts[-1]
-        out.append(LineDetection(kind=kind, x1=float(a[0]), y1=float(a[1]), x2=float(b[0]), y2=float(b[1]),
-                                 sigma=float(sigma), half_angle=half_angle, image_u=iu, image_v=iv, ground=pts,
-                                 circle=circle))
+    for first, end in bounds:
+        for i, j in _split_ranges(fits, first, end, p, 2):
+            n = j - i
+            if n < 2:
+                continue
+            pts = pts_all[i:j]
+            centre, direction, line_rms = fits.line(i, j)
+            dist = math.hypot(centre[0] - cam_x, centre[1] - cam_y)
+            tol = p.fit_tolerance + p.fit_tolerance_per_mm * dist
+            t = (pts - centre) @ direction
+            t_min, t_max = t.min(), t.max()
+            length = float(t_max - t_min)
+            half_angle = 0.0
+            kind = "line"
+            circle = None
+            if n >= p.min_curve_points and length >= p.min_curve_length:
+                mid = n // 2
+                _, d1, _ = fits.line(i, i + mid + 1)
+                _, d2, _ = fits.line(i + mid, j)
+                half_angle = _angle_between(d1, d2)
+                if half_angle > p.curve_angle:
+                    kind = "curve"
+                    circle = circle_through(*pts[[0, mid, -1]].tolist())  # as Python floats (same values)
+            if kind == "line" and line_rms > tol:
+                continue  # neither straight nor a clean arc: not a field marking
+            if kind == "curve" and fits.circle_rms(i, j) > tol:
+                continue
+            sigma = 0.04 * dist + dist * dist / max(cam[2], 100.0) / camera.intrinsics.fx + 15.0
+            if kind == "line":
+                cx, cy = centre.tolist()
+                dx, dy = direction.tolist()
+                t_min, t_max = float(t_min), float(t_max)
+                x1, y1, x2, y2 = cx + dx * t_min, cy + dy * t_min, cx + dx * t_max, cy + dy * t_max
+            else:
+                x1, y1, x2, y2 = float(pts[0, 0]), float(pts[0, 1]), float(pts[-1, 0]), float(pts[-1, 1])
+            out.append(LineDetection(kind=kind, x1=x1, y1=y1, x2=x2, y2=y2,
+                                     sigma=float(sigma), half_angle=half_angle, image_u=uk[i:j], image_v=vk[i:j],
+                                     ground=pts, circle=circle))
     return out
 
 
@@ -257,11 +301,16 @@ def find_circle(curves: list[LineDetection], lines: list[LineDetection], p: Feat
     w = np.array([len(c.ground) for c in cands], dtype=float)
     guess = (float(np.average([c.circle[0] for c in cands], weights=w)),
              float(np.average([c.circle[1] for c in cands], weights=w)))
-    # points of straight pieces that lie on the candidate circle belong to it too
-    for ln in lines:
-        r = np.linalg.norm(ln.ground - np.array(guess), axis=1)
-        if len(r) and np.all(np.abs(r - p.circle_radius) < 0.15 * p.circle_radius):
-            pts = np.vstack([pts, ln.ground])
+    # points of straight pieces that lie on the candidate circle belong to it too (all pieces'
+    # distances in one pass, np.linalg.norm's arithmetic)
+    lens = np.array([len(ln.ground) for ln in lines], dtype=np.int64)
+    if lens.sum():
+        g = np.concatenate([ln.ground for ln in lines]) - np.array(guess)
+        off = ~(np.abs(np.sqrt(np.add.reduce(g * g, axis=1)) - p.circle_radius) < 0.15 * p.circle_radius)
+        n_off = np.bincount(np.repeat(np.arange(len(lines)), lens), weights=off, minlength=len(lines))
+        on = [ln.ground for ln, n, k in zip(lines, lens.tolist(), n_off.tolist()) if n and k == 0]
+        if on:
+            pts = np.vstack([pts] + on)
     cx, cy, rms = fit_circle_fixed_radius(pts, p.circle_radius, guess)
     if rms > 0.12 * p.circle_radius:
         return None
@@ -328,6 +377,27 @@ def find_intersections(lines: list[LineDetection], circle: CircleDetection | Non
     return out
 
 
+def _mark_on_circle(dets: list[LineDetection], circle: CircleDetection) -> None:
+    """Mark the detections whose ground points lie on the circle: median distance from its rim
+    below 15 % of its radius (the distances and medians of all detections in one pass, with the
+    arithmetic of np.linalg.norm and np.median)."""
+    lens = np.array([len(d.ground) for d in dets], dtype=np.int64)
+    if not lens.sum():
+        return
+    g = np.concatenate([d.ground for d in dets]) - np.array([circle.rel_x, circle.rel_y])
+    e = np.abs(np.sqrt(np.add.reduce(g * g, axis=1)) - circle.radius)
+    group = np.repeat(np.arange(len(dets)), lens)
+    e = e[np.lexsort((e, group))]  # sorted within each detection
+    first = np.concatenate([[0], np.cumsum(lens)[:-1]])
+    half = lens // 2
+    upper = e[np.minimum(first + half, len(e) - 1)]
+    lower = e[np.maximum(first + half - 1, 0)]
+    med = np.where(lens % 2 == 1, upper, (lower + upper) / 2)
+    for d, n, m in zip(dets, lens.tolist(), med.tolist()):
+        if n and m < 0.15 * circle.radius:
+            d.on_centre_circle = True
+
+
 def detect_field_features(camera: CameraModel, blob_sets: list[Blobs], p: FeatureParams,
                           exclude: list[tuple[float, float, float, float]] | None = None):
     """(lines, curves, centre circle, intersections, image segments) from the white blobs of both
@@ -337,29 +407,35 @@ def detect_field_features(camera: CameraModel, blob_sets: list[Blobs], p: Featur
         idx = np.flatnonzero(blobs.colour == Colour.WHITE)
         if exclude and len(idx):
             cu, cv = blobs.centres_image(idx)
-            inside = np.zeros(len(idx), dtype=bool)
-            for (a, b, c, d) in exclude:
-                inside |= (a <= cu) & (cu <= c) & (b <= cv) & (cv <= d)
+            box = np.array(exclude, dtype=float)  # (boxes, 4): u0, v0, u1, v1
+            cu, cv = cu[:, None], cv[:, None]
+            inside = ((box[:, 0] <= cu) & (cu <= box[:, 2]) & (box[:, 1] <= cv) & (cv <= box[:, 3])).any(axis=1)
             idx = idx[~inside].astype(np.int64)
         if len(idx):
             segs.extend(find_segments(blobs, idx, p.segment))
     detections = []
     if segs:
-        uv = [np.stack(s.image_points(), axis=1) for s in segs]
-        counts = np.cumsum([0] + [len(q) for q in uv])
-        xy_all, ok_all = camera.image_to_plane(np.vstack(uv), 0.0)
-        for k, s in enumerate(segs):
-            detections.extend(ground_pieces(s, xy_all[counts[k]:counts[k + 1]], ok_all[counts[k]:counts[k + 1]],
-                                            camera, p))
+        us, vs = zip(*(s.image_points() for s in segs))
+        counts = np.cumsum([0] + [len(q) for q in us])
+        uv_all = np.empty((int(counts[-1]), 2))
+        uv_all[:, 0] = np.concatenate(us)
+        uv_all[:, 1] = np.concatenate(vs)
+        xy_all, ok_all = camera.image_to_plane(uv_all, 0.0)
+        # ground_pieces of every segment, the point-wise work done once for all of them
+        cam = camera.position
+        with np.errstate(invalid="ignore"):
+            keep = ok_all & (np.hypot(xy_all[:, 0] - cam[0], xy_all[:, 1] - cam[1]) < p.max_range)
+        kept = np.cumsum(np.concatenate([[0], keep]))[counts].tolist()  # kept points before each segment
+        pts = xy_all[keep]
+        uk, vk = uv_all[keep, 0], uv_all[keep, 1]
+        bounds = [(kept[k], kept[k + 1]) for k in range(len(segs)) if kept[k + 1] - kept[k] >= 2]
+        if bounds:
+            detections = _pieces_all(pts, bounds, uk, vk, camera, p)
     curves = [d for d in detections if d.kind == "curve"]
     lines = _merge_lines([d for d in detections if d.kind == "line"], p)
     circle = find_circle(curves, lines, p)
     if circle is not None:
-        c = np.array([circle.rel_x, circle.rel_y])
-        for d in curves + lines:
-            r = np.linalg.norm(d.ground - c, axis=1)
-            if len(r) and np.median(np.abs(r - circle.radius)) < 0.15 * circle.radius:
-                d.on_centre_circle = True
+        _mark_on_circle(curves + lines, circle)
         lines = [ln for ln in lines if not ln.on_centre_circle]
     intersections = find_intersections(lines, circle, p)
     return lines, curves, circle, intersections, segs

@@ -78,6 +78,21 @@ def _segment_runs(s: LineSegment, blobs: Blobs) -> tuple[np.ndarray, np.ndarray,
             (r.end[sl] * ss + ss - 1).astype(float))
 
 
+def _median(a: np.ndarray) -> float:
+    """`np.median` of a short 1-D array (the same value: the middle element, or the mean of the two)."""
+    n = len(a)
+    if n == 0:
+        return math.nan
+    srt = np.sort(a)
+    h = n // 2
+    return srt[h] if n % 2 else (srt[h - 1] + srt[h]) / 2
+
+
+def _at(fit: np.ndarray, x):
+    """The line `fit` ([k, d]) at x (what `np.polyval` gives for a line)."""
+    return fit[0] * x + fit[1]
+
+
 def _new_group(colour: int, v, u0, u1) -> dict:
     return {"colour": colour, "v": v, "u0": u0, "u1": u1}
 
@@ -87,7 +102,7 @@ def _finish(g: dict, row_step: int) -> dict:
     v, u0, u1 = g["v"], g["u0"], g["u1"]
     g["u"] = (u0 + u1) / 2.0
     g["top"], g["bottom"] = float(v.min()) - row_step / 2, float(v.max()) + row_step / 2
-    g["width"] = float(np.median(u1 - u0 + 1.0))
+    g["width"] = float(_median(u1 - u0 + 1.0))
     g["fit"] = np.polyfit(v, g["u"], 1) if np.ptp(v) > 0 else np.array([0.0, float(np.mean(g["u"]))])
     return g
 
@@ -101,13 +116,13 @@ def _split_overlap(g: dict, row_step: int, col_step: int, p: GoalParams) -> list
     v, u0, u1 = v[order], u0[order], u1[order]
     # the near post alone: the lowest quarter of the rows (nearer posts stand lower in the image)
     low = v >= v.max() - 0.25 * np.ptp(v)
-    fit_l = np.polyfit(v[low], u0[low], 1) if np.ptp(v[low]) > 0 else np.array([0.0, float(np.median(u0[low]))])
-    fit_r = np.polyfit(v[low], u1[low], 1) if np.ptp(v[low]) > 0 else np.array([0.0, float(np.median(u1[low]))])
-    w_near = float(np.median(u1[low] - u0[low] + 1.0))
-    if low.sum() < 3 or (np.polyval(fit_r, v) - np.polyval(fit_l, v) < 0.5 * w_near).any():
+    fit_l = np.polyfit(v[low], u0[low], 1) if np.ptp(v[low]) > 0 else np.array([0.0, float(_median(u0[low]))])
+    fit_r = np.polyfit(v[low], u1[low], 1) if np.ptp(v[low]) > 0 else np.array([0.0, float(_median(u1[low]))])
+    w_near = float(_median(u1[low] - u0[low] + 1.0))
+    if low.sum() < 3 or (_at(fit_r, v) - _at(fit_l, v) < 0.5 * w_near).any():
         return [g]
     margin = max(2.0 * col_step, 0.3 * w_near)
-    for side, ext in (("left", np.polyval(fit_l, v) - u0), ("right", u1 - np.polyval(fit_r, v))):
+    for side, ext in (("left", _at(fit_l, v) - u0), ("right", u1 - _at(fit_r, v))):
         out = ext > margin
         if out.sum() < p.overlap_rows:
             continue
@@ -115,11 +130,11 @@ def _split_overlap(g: dict, row_step: int, col_step: int, p: GoalParams) -> list
         v_far_base = float(v[out].max())
         if v_far_base < v.min() + 2.5 * w_near:
             continue
-        near = _new_group(g["colour"], v, np.maximum(u0, np.polyval(fit_l, v)), np.minimum(u1, np.polyval(fit_r, v)))
+        near = _new_group(g["colour"], v, np.maximum(u0, _at(fit_l, v)), np.minimum(u1, _at(fit_r, v)))
         if side == "left":
-            far = _new_group(g["colour"], v[out], u0[out], np.polyval(fit_l, v[out]) - 1.0)
+            far = _new_group(g["colour"], v[out], u0[out], _at(fit_l, v[out]) - 1.0)
         else:
-            far = _new_group(g["colour"], v[out], np.polyval(fit_r, v[out]) + 1.0, u1[out])
+            far = _new_group(g["colour"], v[out], _at(fit_r, v[out]) + 1.0, u1[out])
         far["hidden_side"] = "right" if side == "left" else "left"
         return [_finish(near, row_step), _finish(far, row_step)]
     return [g]
@@ -136,7 +151,7 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
     groups: list[dict] = []
     for s in segs:
         v, u0, u1 = _segment_runs(s, vertical_blobs)
-        thick = float(np.median(u1 - u0 + 1.0))
+        thick = float(_median(u1 - u0 + 1.0))
         top, bottom = float(v.min()) - row_step / 2, float(v.max()) + row_step / 2
         if bottom - top < thick and top > row_step and bottom < height - row_step:
             continue  # wider than tall: a crossbar, not a post
@@ -147,7 +162,7 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
                 continue
             # compare the two pieces' columns at the rows between them
             row = (max(top, g["top"]) + min(bottom, g["bottom"])) / 2.0
-            if abs(np.polyval(fit, row) - np.polyval(g["fit"], row)) < 0.75 * max(thick, g["width"]) + 2.0:
+            if abs(_at(fit, row) - _at(g["fit"], row)) < 0.75 * max(thick, g["width"]) + 2.0:
                 g["v"] = np.concatenate([g["v"], v])
                 g["u0"] = np.concatenate([g["u0"], u0])
                 g["u1"] = np.concatenate([g["u1"], u1])
@@ -163,9 +178,9 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
     for g in regions:
         # keep the rows on the post's axis (drop a crossbar the region may have run into)
         if len(g["v"]) >= 4:
-            low = g["v"] >= np.median(g["v"])
+            low = g["v"] >= _median(g["v"])
             axis = np.polyfit(g["v"][low], g["u"][low], 1) if np.ptp(g["v"][low]) > 0 else g["fit"]
-            on_axis = np.abs(g["u"] - np.polyval(axis, g["v"])) <= max(g["width"], 4.0)
+            on_axis = np.abs(g["u"] - _at(axis, g["v"])) <= max(g["width"], 4.0)
             if on_axis.sum() >= 2:
                 # the post goes on where a crossbar joins it (its rows widened, dropped here or
                 # taken by the bar's segment): its top is where its colour ends up its axis, the
@@ -190,8 +205,8 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
         v_sorted = g["v"][order]
         u_sorted = g["u"][order]
         n_tail = max(2, len(v_sorted) // 5)
-        base_u = float(np.median(u_sorted[-n_tail:]))
-        top_u = float(np.median(u_sorted[:n_tail]))
+        base_u = float(_median(u_sorted[-n_tail:]))
+        top_u = float(_median(u_sorted[:n_tail]))
         base_v = g["bottom"]
         if camera.above_horizon(np.array([[base_u, base_v]]))[0] and not cut_bottom:
             continue
@@ -244,7 +259,7 @@ def detect_posts(camera: CameraModel, vertical_blobs: Blobs, horizontal_blobs: B
         if "hidden_side" in g:
             # the far post's axis lies half a post width in from its visible outer edge
             expected = 2.0 * p.post_radius * f / max(math.hypot(ground, camera.position[2]), 1.0)
-            outer = float(np.median(g["u0"])) if g["hidden_side"] == "right" else float(np.median(g["u1"]))
+            outer = float(_median(g["u0"])) if g["hidden_side"] == "right" else float(_median(g["u1"]))
             base_u = outer + expected / 2.0 if g["hidden_side"] == "right" else outer - expected / 2.0
             xy, ok = camera.image_to_plane(np.array([[base_u, base_v]]), 0.0)
             if method == "base" and ok[0]:
@@ -306,7 +321,7 @@ def _axis_top(grid: np.ndarray, colours: tuple[int, ...], axis: np.ndarray, top:
     best = row
     while row > 0 and gap <= 1:
         row -= 1
-        col = int(round(np.polyval(axis, row * row_step) / col_step))
+        col = int(round(_at(axis, row * row_step) / col_step))
         if not 0 <= col < grid.shape[1]:
             break
         if grid[row, col] in colours:

@@ -61,6 +61,13 @@ def bgr_to_yuyv(bgr: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(np.ascontiguousarray(bgr), cv2.COLOR_BGR2YUV_YUYV)
 
 
+def _cylinder_rims(c: Cylinder) -> np.ndarray:
+    """The 32 rim points of a cylinder (its two end rings of 16), world coordinates."""
+    axis = c.rotation[:, 2]
+    ring = (_CIRCLE[:, :1] * c.rotation[:, 0] + _CIRCLE[:, 1:] * c.rotation[:, 1]) * c.radius
+    return np.vstack([c.centre + axis * c.half_length + ring, c.centre - axis * c.half_length + ring])
+
+
 def _clip_near(poly: np.ndarray, near: float) -> np.ndarray:
     """Clip a convex polygon (N, 3) in OpenCV camera coordinates against z >= near."""
     out = []
@@ -111,6 +118,7 @@ class FastRenderer:
         self.field = field
         self.noise_seed = noise_seed
         self._pools: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._palettes: dict[tuple, dict[int, np.ndarray]] = {}
         self.k = intrinsics
         self.width, self.height = intrinsics.width, intrinsics.height
         self._walls = np.stack([q.points for q in wall_quads(field)])
@@ -122,8 +130,15 @@ class FastRenderer:
                                                         field.centre_circle_radius + field.line_width / 2))
         self._circle = np.stack([m.points for m in marks[len(field.lines):len(field.lines) + n_circle]])
         self._strips = np.stack([m.points for m in marks[:len(field.lines)] + marks[len(field.lines) + n_circle:]])
+        # the static quads in one array, projected in one pass per frame: walls, floor, carpet,
+        # circle pieces, strips
+        groups = [self._walls, self._floor, self._carpet[None], self._circle, self._strips]
+        self._static = np.concatenate(groups)
+        self._static_bounds = np.cumsum([0] + [len(g) for g in groups]).tolist()
         self._goals = goal_primitives(field)
         self._goal_centres = [np.mean([c.centre for c in parts], axis=0) for _, parts in self._goals]
+        # the goals' cylinders do not move: their rim points (two rings of 16) computed once
+        self._rims = {id(c): _cylinder_rims(c) for _, parts in self._goals for c in parts}
         # half-spaces a . p + b >= 0 in OpenCV camera coordinates: near plane, guard band sides
         k = intrinsics
         self._view_planes = np.array([
@@ -148,8 +163,18 @@ class FastRenderer:
 
     # ---------------------------------------------------------------------------- helpers ---
     def _palette(self, scene: Scene) -> dict[int, np.ndarray]:
-        gain = np.array(scene.lighting.cast, dtype=float) * scene.lighting.brightness
-        return {lab: np.clip(np.array(c, dtype=float) * gain, 0, 255) for lab, c in scene.material_colours().items()}
+        """Every label's colour under the scene's light; one object per light and materials (a
+        robot's camera keeps its light, so its palette and the robots' colour rows are reused)."""
+        light = scene.lighting
+        key = (tuple(light.cast), light.brightness, tuple((k, tuple(v)) for k, v in sorted(scene.materials.items())))
+        pal = self._palettes.get(key)
+        if pal is None:
+            gain = np.array(light.cast, dtype=float) * light.brightness
+            pal = {lab: np.clip(np.array(c, dtype=float) * gain, 0, 255) for lab, c in scene.material_colours().items()}
+            if len(self._palettes) > 256:
+                self._palettes.clear()
+            self._palettes[key] = pal
+        return pal
 
     def _to_cv(self, pts: np.ndarray) -> np.ndarray:
         return (pts - self._t) @ self._rcv.T
@@ -157,12 +182,17 @@ class FastRenderer:
     def _pix(self, cv_pts: np.ndarray) -> np.ndarray:
         """OpenCV camera points (N, 3) with z > 0 to fixed-point pixel coordinates (N, 2) int32."""
         z = cv_pts[:, 2]
-        u = (self.k.fx * cv_pts[:, 0] / z + self.k.cx) * SCALE
-        v = (self.k.fy * cv_pts[:, 1] / z + self.k.cy) * SCALE
-        return np.stack([np.clip(u, -2e8, 2e8), np.clip(v, -2e8, 2e8)], axis=1).round().astype(np.int32)
+        out = np.empty((len(z), 2))
+        out[:, 0] = (self.k.fx * cv_pts[:, 0] / z + self.k.cx) * SCALE
+        out[:, 1] = (self.k.fy * cv_pts[:, 1] / z + self.k.cy) * SCALE
+        # np.clip's and round's values, without their wrappers' cost
+        np.maximum(out, -2e8, out=out)
+        np.minimum(out, 2e8, out=out)
+        return np.rint(out, out=out).astype(np.int32)
 
-    def _project_polys(self, polys: np.ndarray) -> list[np.ndarray]:
-        """World polygons (P, N, 3) -> fixed-point image polygons, culled and clipped to the view.
+    def _project_groups(self, polys: np.ndarray, bounds: list[int]) -> list[list[np.ndarray]]:
+        """World polygons (P, N, 3) -> fixed-point image polygons, culled and clipped to the view,
+        for each group polys[bounds[k]:bounds[k + 1]] (all groups in one pass).
 
         Clipping is against the near plane and a guard band around the image (`GUARD` px on every
         side), so the polygons handed to OpenCV stay within a few image sizes: the clipped edges lie
@@ -170,25 +200,34 @@ class FastRenderer:
         cv_pts = self._to_cv(polys.reshape(-1, 3)).reshape(polys.shape)
         d = cv_pts @ self._view_planes[:, :3].T + self._view_planes[:, 3]  # (P, N, 5) signed plane values
         inside = d >= 0.0
-        vertex_in = inside.all(axis=2)
-        all_in = vertex_in.all(axis=1)
-        # wholly outside one plane: not in view
+        all_in = inside.all(axis=2).all(axis=1)
         culled = (~inside).all(axis=1).any(axis=1)
+        zz = cv_pts[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = self.k.fx * cv_pts[..., 0] / zz + self.k.cx
+            v = self.k.fy * cv_pts[..., 1] / zz + self.k.cy
+        visible = all_in & ~((u.max(axis=1) < -1) | (u.min(axis=1) > self.width) |
+                             (v.max(axis=1) < -1) | (v.min(axis=1) > self.height))
+        fixed = np.empty(u.shape + (2,))
+        fixed[..., 0] = u
+        fixed[..., 1] = v
+        vis = np.flatnonzero(visible).tolist()
+        fx = list(np.round(fixed[vis] * SCALE).astype(np.int32)) if vis else []
+        to_clip = np.flatnonzero(~all_in & ~culled).tolist()
         out = []
-        if all_in.any():
-            sel = cv_pts[all_in]
-            zz = sel[..., 2]
-            u = self.k.fx * sel[..., 0] / zz + self.k.cx
-            v = self.k.fy * sel[..., 1] / zz + self.k.cy
-            visible = ~((u.max(axis=1) < -1) | (u.min(axis=1) > self.width) |
-                        (v.max(axis=1) < -1) | (v.min(axis=1) > self.height))
-            if visible.any():
-                fx = np.round(np.stack([u[visible], v[visible]], axis=2) * SCALE).astype(np.int32)
-                out.extend(list(fx))
-        for i in np.flatnonzero(~all_in & ~culled).tolist():
-            clipped = _clip_planes(cv_pts[i].tolist(), d[i].tolist(), self._planes_l)
-            if len(clipped) >= 3:
-                out.append(self._pix(np.array(clipped)))
+        k_vis = k_clip = 0
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            group = []
+            while k_vis < len(vis) and vis[k_vis] < b:
+                group.append(fx[k_vis])
+                k_vis += 1
+            while k_clip < len(to_clip) and to_clip[k_clip] < b:
+                i = to_clip[k_clip]
+                clipped = _clip_planes(cv_pts[i].tolist(), d[i].tolist(), self._planes_l)
+                if len(clipped) >= 3:
+                    group.append(self._pix(np.array(clipped)))
+                k_clip += 1
+            out.append(group)
         return out
 
     def _fill(self, polys: list[np.ndarray], colour, label: int) -> None:
@@ -220,8 +259,9 @@ class FastRenderer:
     # --------------------------------------------------------------------------- objects ---
     def _draw_cylinder(self, c: Cylinder, pal) -> None:
         axis = c.rotation[:, 2]
-        ring = (_CIRCLE[:, :1] * c.rotation[:, 0] + _CIRCLE[:, 1:] * c.rotation[:, 1]) * c.radius
-        pts = np.vstack([c.centre + axis * c.half_length + ring, c.centre - axis * c.half_length + ring])
+        pts = self._rims.get(id(c))
+        if pts is None:
+            pts = _cylinder_rims(c)
         cv_p = self._to_cv(pts)
         if (cv_p[:, 2] < NEAR).any():
             cv_p = cv_p[cv_p[:, 2] >= NEAR]
@@ -295,11 +335,12 @@ class FastRenderer:
         cv2.rectangle(self._img, (0, 0), (w, h), pal[Label.SURROUNDINGS].tolist(), -1)
         self._lab = np.zeros((h, w), np.uint8) if labels else None
 
-        self._fill(self._project_polys(self._walls), pal[Label.WALL], Label.WALL)
-        self._fill(self._project_polys(self._floor), pal[Label.FLOOR], Label.FLOOR)
-        self._fill(self._project_polys(self._carpet[None]), pal[Label.CARPET], Label.CARPET)
-        self._fill(self._project_polys(self._circle), pal[Label.LINE], Label.LINE)
-        for poly in self._project_polys(self._strips):
+        walls, floor, carpet, circle, strips = self._project_groups(self._static, self._static_bounds)
+        self._fill(walls, pal[Label.WALL], Label.WALL)
+        self._fill(floor, pal[Label.FLOOR], Label.FLOOR)
+        self._fill(carpet, pal[Label.CARPET], Label.CARPET)
+        self._fill(circle, pal[Label.LINE], Label.LINE)
+        for poly in strips:
             self._fill_convex(poly, pal[Label.LINE], Label.LINE)
 
         objects: list[tuple[float, str, object]] = []
@@ -320,13 +361,17 @@ class FastRenderer:
             dist = float(np.linalg.norm(centre - cam.position))
             objects.append((dist, "robot", (r, dist)))
         objects.sort(key=lambda o: -o[0])
+        robots = [obj for _, kind, obj in objects if kind == "robot"]
+        prepared = self._prepare_robots(robots, pal) if robots else None
+        k_robot = 0
         for _, kind, obj in objects:
             if kind == "cylinder":
                 self._draw_cylinder(obj, pal)
             elif kind == "ball":
                 self._draw_ball(scene, pal)
             else:
-                self._draw_robot(obj[0], obj[1], pal)
+                self._draw_prepared(prepared, k_robot)
+                k_robot += 1
 
         img = self._img
         blur_x = abs(scene.head_yaw_rate) * scene.lighting.exposure * self.k.fx
@@ -347,73 +392,127 @@ class FastRenderer:
         self._img = self._lab = None
         return yuyv, lab
 
-    def _draw_robot(self, r, dist: float, pal) -> None:
-        parts = robot_parts(r.team, r.head_yaw, r.head_pitch, r.joint_angles, r.torso_height, r.fallen,
-                            detail=dist < 3500.0)
-        g = _robot_geometry(parts)
-        nb, ns = g.n_boxes, len(parts.sphere_centres)
-        # the robot's placement folded into the camera transform: local point p -> rcv (Rz p + t - cam)
-        c, s = math.cos(r.theta), math.sin(r.theta)
-        rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        t = np.array([r.x, r.y, 0.0])
-        m = self._rcv @ rz
-        cv_all = g.points @ m.T + self._rcv @ (t - self._t)  # box corners, then sphere centres
-        cv_c = cv_all[:8 * nb].reshape(nb, 8, 3)
-        sc = cv_all[8 * nb:]
-        cam_local = rz.T @ (self._cam_pos - t)
-        # faces towards the camera, their shading and colours (all boxes at once)
-        facing = np.einsum("bfi,bfi->bf", g.normals, cam_local - g.face_centres) > 0
-        shade = 0.8 + 0.2 * np.maximum(0.0, g.normals @ (rz.T @ self._light))  # (B, 6)
+    def _prepare_robots(self, robots: list, pal) -> dict:
+        """What `_draw_prepared` draws for each robot of `robots` ((robot, distance) pairs): the
+        faces and spheres of every robot in its painter's order, with their pixels and colours.
+        Per robot only its transform is computed alone; the rest runs on the parts of all robots at
+        once (the same element-wise arithmetic, one numpy call for all)."""
+        rcv, light, cam_pos = self._rcv, self._light, self._cam_pos
+        cv_list, cam_locals, shades, centres, bias, radii, labs = [], [], [], [], [], [], []
+        box_rows, sph_rows, sph_labs, normals, face_centres, face_drawn = [], [], [], [], [], []
+        n_boxes, n_parts = [], []
+        for r, dist in robots:
+            parts = robot_parts(r.team, r.head_yaw, r.head_pitch, r.joint_angles, r.torso_height, r.fallen,
+                                detail=dist < 3500.0)
+            g = _robot_geometry(parts)
+            nb, ns = g.n_boxes, len(parts.sphere_centres)
+            # the robot's placement folded into the camera transform: local point p -> rcv (Rz p + t - cam)
+            c, s = math.cos(r.theta), math.sin(r.theta)
+            rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            t = np.array([r.x, r.y, 0.0])
+            m = rcv @ rz
+            cv_list.append(g.points @ m.T + rcv @ (t - self._t))  # box corners, then sphere centres
+            cam_local = rz.T @ (cam_pos - t)
+            shades.append(0.8 + 0.2 * np.maximum(0.0, g.normals @ (rz.T @ light)))  # (B, 6)
+            cam_locals.append(cam_local)
+            centres.append(g.part_centres)
+            bias.append(g.part_bias)
+            radii.append(parts.sphere_radii)
+            labs.append(g.box_labels_arr)
+            box_rows.append(g.palette_rows(pal))
+            sph_rows.append(g.sphere_palette_rows(pal))
+            sph_labs.append(parts.sphere_labels)
+            normals.append(g.normals)
+            face_centres.append(g.face_centres)
+            face_drawn.append(g.face_drawn)
+            n_boxes.append(nb)
+            n_parts.append(nb + ns)
+        nbs = np.array(n_boxes)
+        nps = np.array(n_parts)
+        nss = nps - nbs
+        cv_c = np.concatenate([cv[:8 * nb] for cv, nb in zip(cv_list, n_boxes)]).reshape(-1, 8, 3)
+        sc = np.concatenate([cv[8 * nb:] for cv, nb in zip(cv_list, n_boxes)]).reshape(-1, 3)
+        cam_part = np.repeat(np.array(cam_locals), nps, axis=0)
+        # part k of the concatenation: robot, box or sphere, and its index among the boxes / spheres
+        robot_of = np.repeat(np.arange(len(robots)), nps)
+        first_part = np.concatenate([[0], np.cumsum(nps)[:-1]])
+        local = np.arange(len(robot_of)) - first_part[robot_of]
+        is_box_part = local < nbs[robot_of]
+        box_first = np.concatenate([[0], np.cumsum(nbs)[:-1]])
+        sph_first = np.concatenate([[0], np.cumsum(nss)[:-1]])
+        index_of = np.where(is_box_part, box_first[robot_of] + local, sph_first[robot_of] + local - nbs[robot_of])
+        cam_box = cam_part[is_box_part]
+        # faces towards the camera
+        facing = np.einsum("bfi,bfi->bf", np.concatenate(normals), cam_box[:, None, :] - np.concatenate(face_centres)) > 0
+        shade = np.concatenate(shades)
         z = cv_c[..., 2]
         front = (z >= NEAR).all(axis=1)
         zc = np.maximum(z, NEAR)
-        pu = np.clip((self.k.fx * cv_c[..., 0] / zc + self.k.cx) * SCALE, -2e8, 2e8)
-        pv = np.clip((self.k.fy * cv_c[..., 1] / zc + self.k.cy) * SCALE, -2e8, 2e8)
-        pix = np.stack([pu, pv], axis=2).round().astype(np.int32)  # (B, 8, 2)
+        # (np.clip's values, without its wrapper's cost)
+        pu = np.minimum(np.maximum((self.k.fx * cv_c[..., 0] / zc + self.k.cx) * SCALE, -2e8), 2e8)
+        pv = np.minimum(np.maximum((self.k.fy * cv_c[..., 1] / zc + self.k.cy) * SCALE, -2e8), 2e8)
+        pix = np.empty(pu.shape + (2,))
+        pix[..., 0] = pu
+        pix[..., 1] = pv
+        pix = np.rint(pix, out=pix).astype(np.int32)  # (B, 8, 2)
         # boxes wholly outside the image (and in front of the camera) are not drawn
         lim_u, lim_v = (self.width + 1) * SCALE, (self.height + 1) * SCALE
         outside = front & ((pu.max(axis=1) < -SCALE) | (pu.min(axis=1) > lim_u) |
                            (pv.max(axis=1) < -SCALE) | (pv.min(axis=1) > lim_v))
         # spheres in front of the camera
-        radii = parts.sphere_radii
-        sz = sc[:, 2]
-        sph_ok = sz > radii + NEAR
-        # painter's order over all parts of this robot (band and joints drawn over coincident parts),
-        # flattened to one entry per drawn face or sphere: faces of a box in face order
-        d_box = np.linalg.norm(g.box_centres - cam_local, axis=1) - g.box_bias
-        d_sph = np.linalg.norm(parts.sphere_centres - cam_local, axis=1) - 15.0
-        order = np.argsort(-np.concatenate([d_box, d_sph]), kind="stable")
-        drawn = np.zeros((nb + ns, 6), dtype=bool)
-        drawn[:nb] = facing & ~outside[:, None] & g.face_drawn
-        drawn[nb:, 0] = sph_ok
+        radii = np.concatenate(radii)
+        sph_ok = sc[:, 2] > radii + NEAR
+        # painter's order over all parts of each robot (band and joints drawn over coincident
+        # parts), flattened to one entry per drawn face or sphere: faces of a box in face order;
+        # distances as np.linalg.norm computes them (square root of the summed squares)
+        rel = np.concatenate(centres) - cam_part
+        d_all = np.sqrt(np.add.reduce(rel * rel, axis=1)) - np.concatenate(bias)
+        order = np.lexsort((-d_all, robot_of))  # stable: per robot as argsort(-d, kind="stable")
+        drawn = np.zeros((len(robot_of), 6), dtype=bool)
+        drawn[is_box_part] = facing & ~outside[:, None] & np.concatenate(face_drawn)
+        drawn[~is_box_part, 0] = sph_ok
         row, face = np.nonzero(drawn[order])
         part = order[row]
-        is_box = part < nb
-        bp, bf = part[is_box], face[is_box]
-        box_polys = list(np.ascontiguousarray(pix[bp[:, None], _BOX_FACES[bf]]))  # (K, 4, 2) each
-        box_cols = (g.palette_rows(pal)[bp] * shade[bp, bf][:, None]).tolist()
-        box_front = front[bp].tolist()
-        box_lab = g.box_labels_arr[bp].tolist()
-        sp = part[~is_box] - nb
+        is_box = is_box_part[part]
+        bp, bf = index_of[part[is_box]], face[is_box]
+        sp = index_of[part[~is_box]]
         c_s, r_s = sc[sp], radii[sp]
-        su = np.round((self.k.fx * c_s[:, 0] / c_s[:, 2] + self.k.cx) * SCALE).astype(np.int64).tolist()
-        sv = np.round((self.k.fy * c_s[:, 1] / c_s[:, 2] + self.k.cy) * SCALE).astype(np.int64).tolist()
-        srad = np.maximum(1, np.round(self.k.fx * r_s / np.sqrt(c_s[:, 2] ** 2 - r_s ** 2) * SCALE)
-                          ).astype(np.int64).tolist()
-        sph_col = (g.sphere_palette_rows(pal)[sp] * 0.9).tolist()
-        sph_lab = parts.sphere_labels[sp].tolist()
+        entries = np.bincount(robot_of[part], minlength=len(robots))
+        box_entries = np.bincount(robot_of[part[is_box]], minlength=len(robots))
+        return {
+            "is_box": is_box.tolist(),
+            "entry_first": np.concatenate([[0], np.cumsum(entries)]).tolist(),
+            "box_first": np.concatenate([[0], np.cumsum(box_entries)]).tolist(),
+            "sph_first": np.concatenate([[0], np.cumsum(entries - box_entries)]).tolist(),
+            "cv_c": cv_c, "bp": bp, "bf": bf,
+            "box_polys": list(np.ascontiguousarray(pix[bp[:, None], _BOX_FACES[bf]])),  # (K, 4, 2) each
+            "box_cols": (np.concatenate(box_rows)[bp] * shade[bp, bf][:, None]).tolist(),
+            "box_front": front[bp].tolist(),
+            "box_lab": np.concatenate(labs)[bp].tolist(),
+            "su": np.rint((self.k.fx * c_s[:, 0] / c_s[:, 2] + self.k.cx) * SCALE).astype(np.int64).tolist(),
+            "sv": np.rint((self.k.fy * c_s[:, 1] / c_s[:, 2] + self.k.cy) * SCALE).astype(np.int64).tolist(),
+            "srad": np.maximum(1, np.rint(self.k.fx * r_s / np.sqrt(c_s[:, 2] ** 2 - r_s ** 2) * SCALE)
+                               ).astype(np.int64).tolist(),
+            "sph_col": (np.concatenate(sph_rows)[sp] * 0.9).tolist(),
+            "sph_lab": np.concatenate(sph_labs)[sp].tolist(),
+        }
+
+    def _draw_prepared(self, prep: dict, k: int) -> None:
+        """Draw robot `k` of a `_prepare_robots` result."""
+        box_polys, box_cols, box_front, box_lab = prep["box_polys"], prep["box_cols"], prep["box_front"], prep["box_lab"]
+        su, sv, srad, sph_col, sph_lab = prep["su"], prep["sv"], prep["srad"], prep["sph_col"], prep["sph_lab"]
         lab_img = self._lab
         img = self._img
         fill = cv2.fillConvexPoly
         circle = cv2.circle
-        ib = js = 0
-        for box in is_box.tolist():
+        ib, js = prep["box_first"][k], prep["sph_first"][k]
+        for box in prep["is_box"][prep["entry_first"][k]:prep["entry_first"][k + 1]]:
             if box:
                 if box_front[ib]:
                     poly = box_polys[ib]
                 else:
                     poly = None
-                    clipped = _clip_near(cv_c[bp[ib], _BOX_FACES[bf[ib]]], NEAR)
+                    clipped = _clip_near(prep["cv_c"][prep["bp"][ib], _BOX_FACES[prep["bf"][ib]]], NEAR)
                     if len(clipped) >= 3:
                         poly = self._pix(clipped)
                 if poly is not None:
@@ -434,7 +533,7 @@ class _RobotGeometry:
     sphere centres stacked for one transform, face normals and centres, painter's bias per box."""
 
     __slots__ = ("parts", "n_boxes", "points", "normals", "face_centres", "box_centres", "box_bias", "box_labels_arr",
-                 "face_drawn", "_pal", "_rows", "_sph_rows")
+                 "face_drawn", "part_centres", "part_bias", "_pal", "_rows", "_sph_rows")
 
     def __init__(self, parts) -> None:
         self.parts = parts
@@ -447,8 +546,11 @@ class _RobotGeometry:
         extent = (np.abs(_FACE_AXES)[None, :, :] * parts.box_halves[:, None, :]).sum(axis=2)  # (B, 6)
         self.face_centres = parts.box_centres[:, None, :] + self.normals * extent[..., None]
         self.box_centres = parts.box_centres
-        band = np.isin(parts.box_labels, (Label.BAND_RED, Label.BAND_BLUE))
+        band = (parts.box_labels == Label.BAND_RED) | (parts.box_labels == Label.BAND_BLUE)
         self.box_bias = np.where(band, 60.0, 0.0)
+        # all parts (boxes, then spheres): centres and painter's bias (spheres 15 mm)
+        self.part_centres = np.concatenate([parts.box_centres, parts.sphere_centres.reshape(-1, 3)])
+        self.part_bias = np.concatenate([self.box_bias, np.full(len(parts.sphere_centres), 15.0)])
         # a band is painted over the torso it wraps (the bias): only its sides, which lie outside
         # the torso, not its top and bottom, which would cover the torso's own faces
         self.face_drawn = np.ones((nb, 6), dtype=bool)
