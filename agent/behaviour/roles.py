@@ -21,6 +21,8 @@ from spl.field import SPL_2011
 from spl.geometry import wrap_angle
 
 KEEPER, CHASER, SUPPORTER, DEFENDER = "keeper", "chaser", "supporter", "defender"
+ALONE_POSTS = {2: DEFENDER, 3: SUPPORTER}
+"""The post a field player holds when it hears no teammate (player 4, the kick-off striker, chases)."""
 
 
 @dataclass
@@ -121,6 +123,15 @@ def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, op
         for p, r in zip(sorted(rest, key=lambda p: p.x), (DEFENDER, SUPPORTER)):
             roles[p.player] = r
         return Assignment(roles, {}, "no team ball: lowest number chases")
+    if len(present) == 1 and field_players[0].player in ALONE_POSTS:
+        # hearing no teammate at all (team messages lost or off): the others are most likely on the
+        # field unheard, and every field player chasing would crowd the ball and push each other
+        # over; hold the number's post unless the ball is near
+        me = field_players[0]
+        d = math.hypot(ball[0] - me.x, ball[1] - me.y)
+        if d > params.alone_chase_distance:
+            roles[me.player] = ALONE_POSTS[me.player]
+            return Assignment(roles, {}, f"no teammate heard: player {me.player} holds the {ALONE_POSTS[me.player]} post (ball {d / 1000.0:.1f} m away)")
     approach = _BallApproach(ball, opponents, params)
     times = {p.player: approach.time(p) for p in field_players}
     claimers = {p.player for p in field_players if p.claimed == CHASER}

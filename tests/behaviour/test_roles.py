@@ -64,3 +64,20 @@ def test_a_fallen_robot_does_not_chase():
 def test_without_any_ball_the_lowest_numbered_field_player_chases():
     a = assign_roles(team(), None, [], P)
     assert a.roles[2] == CHASER and a.roles[1] == KEEPER
+
+
+def test_hearing_no_teammate_a_field_player_holds_its_post_unless_the_ball_is_near():
+    # three deaf field players would all chase (each alone in its own world) and push each other over
+    for n, post in ((2, DEFENDER), (3, SUPPORTER)):
+        me = team()[n - 1]
+        far = assign_roles([me], (me.x + 2500.0, me.y), [], P)
+        assert far.roles == {n: post} and "no teammate heard" in far.reason
+        near = assign_roles([me], (me.x + 0.8 * P.alone_chase_distance, me.y), [], P)
+        assert near.roles == {n: CHASER}
+    striker = team()[3]
+    assert assign_roles([striker], (striker.x + 2500.0, striker.y), [], P).roles == {4: CHASER}
+    # teammates silent beyond the timeout count as not heard; one heard teammate is enough to share roles
+    silent = team(p1=dict(silent=5.0), p3=dict(silent=5.0), p4=dict(silent=5.0))
+    assert assign_roles(silent, (2000.0, 0.0), [], P).roles == {2: DEFENDER}
+    heard = team(p1=dict(silent=5.0), p3=dict(silent=5.0))
+    assert assign_roles(heard, (2000.0, 0.0), [], P).roles[4] == CHASER
