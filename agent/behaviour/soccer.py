@@ -87,6 +87,13 @@ class Soccer:
 # ======================================================================== motion helpers ===
 
 
+def _lands_on_field(region: KickRegion, end: tuple[float, float], strip: float) -> bool:
+    """A kick's end (attack frame) is on the field out of a `strip` along each sideline, short of
+    the opponent goal line and farther than the own goal radius from the own goal."""
+    return (abs(end[1]) <= region.field.half_width - strip and end[0] < region.goal_x
+            and math.hypot(end[0] + region.goal_x, end[1]) > region.p.own_goal_radius)
+
+
 def _clamp(v: float, lo: float, hi: float) -> float:
     return lo if v < lo else hi if v > hi else v
 
@@ -391,8 +398,7 @@ class ApproachAndKick(Task):
             end = end_point(a_ball, heading, p.medium_distance)
             if contested.blocked_by(a_ball, end) is not None:
                 return False
-            return region.scores(a_ball, end) or (abs(end[1]) <= region.field.half_width - p.edge_buffer and end[0] < region.goal_x
-                                                  and math.hypot(end[0] + region.goal_x, end[1]) > p.own_goal_radius)
+            return region.scores(a_ball, end) or _lands_on_field(region, end, p.edge_buffer)
 
         if free(goal_dir):
             self.contest_side = 0.0
@@ -449,11 +455,9 @@ class ApproachAndKick(Task):
         if chosen is None and timed_out:
             # the short kick: straight, or to a side, one that keeps the ball on the field and away
             # from the own goal, preferably where no opponent stands in the way; none such: circle on
-            half_width = region.field.half_width - 0.5 * p.edge_buffer
             shorts = [(k, end_point(a_ball, k.heading, k.distance)) for k in kicks
                       if k.name in ("short_straight", "short_leftward", "short_rightward")]
-            stays = [(k, end) for k, end in shorts if region.scores(a_ball, end) or (
-                abs(end[1]) <= half_width and end[0] < region.goal_x and math.hypot(end[0] + region.goal_x, end[1]) > p.own_goal_radius)]
+            stays = [(k, end) for k, end in shorts if region.scores(a_ball, end) or _lands_on_field(region, end, 0.5 * p.edge_buffer)]
             free = [(k, end) for k, end in stays if region.blocked_by(a_ball, end) is None]
             if free or stays:
                 short, end = (free or stays)[0]
@@ -476,10 +480,11 @@ class ApproachAndKick(Task):
             req.walk_vx = req.walk_vy = req.walk_omega = 0.0
             s.kick_reason = f"ball not seen for {ball.age:.1f} s: looking before the kick"
             return True
-        if math.hypot(ball.vx, ball.vy) > p.kick_ball_speed:
+        speed = math.hypot(ball.vx, ball.vy)
+        if speed > p.kick_ball_speed:
             # a rolling ball is gone from the spot by the time the foot gets there
             req.walk_vx = req.walk_vy = req.walk_omega = 0.0
-            s.kick_reason = f"ball rolling at {math.hypot(ball.vx, ball.vy):.0f} mm/s: waiting before the kick"
+            s.kick_reason = f"ball rolling at {speed:.0f} mm/s: waiting before the kick"
             return True
         if reach.reachable(leg, rel_heading, ball.rel_x, ball.rel_y, p.kick_reach_margin):
             req.kick, req.kick_leg = True, leg
@@ -507,10 +512,8 @@ class ApproachAndKick(Task):
         p = region.p
         for k in kicks:
             end = end_point(a_ball, k.heading, k.distance)
-            if not region.scores(a_ball, end) and (
-                    abs(wrap_angle(k.heading - goal_dir)) > math.radians(p.quick_kick_goal_angle)
-                    or math.hypot(end[0] + region.goal_x, end[1]) <= p.own_goal_radius
-                    or abs(end[1]) > region.field.half_width - p.edge_buffer or end[0] >= region.goal_x):
+            if not region.scores(a_ball, end) and (abs(wrap_angle(k.heading - goal_dir)) > math.radians(p.quick_kick_goal_angle)
+                                                   or not _lands_on_field(region, end, p.edge_buffer)):
                 continue
             if region.blocked_by(a_ball, end) is None:
                 return KickVerdict(k, end, False, "quick")
