@@ -12,8 +12,10 @@ posts.
 Kicks: the light world swings no leg. A command with `kick_strike` (the light motion's contact
 moment) kicks the ball when it lies in front of the robot's feet, with the kick engine's measured
 result (`KickOutcome`, from `tools/sim/data/kick_outcome.json`): the requested distance within the
-engine's reach times (1 + a normal relative error), in the requested direction within the leg's
-range plus a normal direction error.
+engine's reach times the engine's strength where the ball lies at the strike (`KickStrength`,
+measured over the reach: full near the foot's spot, a third of it at the reach's far edge) plus a
+normal relative error, in the requested direction within the leg's range plus the direction error
+measured there and a normal one. Without a strength table: the strength at the foot's spot.
 
 The interface mirrors `FieldWorld` where the field server's officiating uses it (placing robots
 and the ball, freezing the ball, poses, truth, who touched the ball). Units: mm, rad, s.
@@ -48,6 +50,7 @@ from field_server.body_model import (
 from field_server.referee import RefereeObservation, RobotObservation
 from spl.field import SPL_2011, FieldGeometry
 from spl.geometry import wrap_angle
+from spl.kick_reach import KickStrength
 from spl.messages import GroundTruth, RobotState, SensorReadings
 from spl.nao import JOINT_INDEX, JOINT_NAMES, STAND_TORSO_HEIGHT, stand_posture
 
@@ -73,10 +76,13 @@ class KickOutcome:
     """rad: largest kick angle to the inside of the kicking leg."""
     angle_outside: float = math.radians(5.0)
     """rad: largest kick angle to the outside."""
+    strength: KickStrength | None = None
+    """The engine's strength and direction error by ball position; None: `1 + distance_bias` and
+    `heading_bias` wherever the ball lies in front of the feet."""
 
     @classmethod
-    def from_dict(cls, d: dict) -> KickOutcome:
-        return cls(distance_bias=float(d["distance_bias"]), distance_sigma=float(d["distance_sigma"]),
+    def from_dict(cls, d: dict, strength: KickStrength | None = None) -> KickOutcome:
+        return cls(strength=strength, distance_bias=float(d["distance_bias"]), distance_sigma=float(d["distance_sigma"]),
                    heading_bias=math.radians(float(d["heading_bias_deg"])), heading_sigma=math.radians(float(d["heading_sigma_deg"])),
                    reach=(float(d["reach_mm"][0]), float(d["reach_mm"][1])),
                    angle_inside=math.radians(float(d.get("angle_inside_deg", 30.0))),
@@ -356,9 +362,16 @@ class LightWorld:
         rx, ry = c * dx + s * dy, -s * dx + c * dy
         if not (st.kick_reach_x[0] <= rx <= st.kick_reach_x[1] and abs(ry) <= st.kick_reach_y):
             return  # the foot swings past the ball
+        bounded = k.bounded_heading(leg, heading)
+        if k.strength is not None:
+            ratio, error = k.strength.at(leg, bounded, distance, rx, ry)
+            if ratio <= 0.0:
+                return  # where the engine's foot does not move the ball
+        else:
+            ratio, error = 1.0 + k.distance_bias, k.heading_bias
         z = self._z3()
-        d = clamp(distance, k.reach[0], k.reach[1]) * max(0.0, 1.0 + k.distance_bias + k.distance_sigma * z[0])
-        direction = r.theta + k.bounded_heading(leg, heading) + k.heading_bias + k.heading_sigma * z[1]
+        d = clamp(distance, k.reach[0], k.reach[1]) * max(0.0, ratio + k.distance_sigma * z[0])
+        direction = r.theta + bounded + error + k.heading_sigma * z[1]
         v = ball_speed_for_distance(d, self.deceleration)
         self.ball_vel[:] = (v * math.cos(direction), v * math.sin(direction))
         self.kicks += 1

@@ -89,3 +89,78 @@ class KickReach:
         i, sign = self._heading_index(leg, heading)
         x, y = self.spots[i]
         return float(x), float(sign * y)
+
+
+@dataclass(frozen=True)
+class KickStrength:
+    """How much of the requested distance the kick engine gives the ball, by where the ball lies.
+
+    Measured in the PyBullet world (`python -m tools.motion.kick_strength`, into
+    `agent/motion/data/kick_strength.json`): inside the reach the foot meets the ball at full speed
+    only over part of the region; near its far edge the swing is ending (a ball 220 mm ahead rolls a
+    third of the way), near the stance foot or far out to the side the toe meets it off-centre. Per
+    left-leg direction, per tabulated requested distance, per cell of a grid in the torso frame: the
+    rolled distance over the requested one (0 where the engine refuses or the ball did not move) and
+    the direction error. Mirrored for the right leg like `KickReach`. Units: mm, rad.
+    """
+
+    x0: float
+    """mm: ball x (forward, torso frame) of the grid's first row."""
+    y0: float
+    """mm: ball y (left) of the grid's first column."""
+    cell: float
+    """mm: grid spacing."""
+    headings: np.ndarray
+    """rad: the left leg's kick directions tabulated (ascending)."""
+    distances: np.ndarray
+    """mm: the requested distances tabulated (ascending)."""
+    ratio: np.ndarray
+    """shape (distances, headings, nx, ny): rolled distance / requested distance."""
+    heading_error: np.ndarray
+    """rad, same shape: direction rolled minus direction requested (left leg's view)."""
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "KickStrength":
+        try:
+            r = cls(float(d["x0_mm"]), float(d["y0_mm"]), float(d["cell_mm"]),
+                    np.radians(np.asarray(d["headings_deg"], dtype=float)), np.asarray(d["distances_mm"], dtype=float),
+                    np.asarray(d["ratio"], dtype=float), np.radians(np.asarray(d["heading_error_deg"], dtype=float)))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise KickReachError(f"not a kick strength table ({exc})") from None
+        shape = (len(r.distances), len(r.headings))
+        if r.ratio.ndim != 4 or r.ratio.shape[:2] != shape or r.heading_error.shape != r.ratio.shape or r.cell <= 0.0 \
+                or not np.all(np.isfinite(r.ratio)) or not np.all(np.isfinite(r.heading_error)) \
+                or not np.all(np.diff(r.headings) > 0) or not np.all(np.diff(r.distances) > 0) or len(r.distances) == 0:
+            raise KickReachError("not a kick strength table (ratio must be distances x headings x nx x ny, finite, "
+                                 "like heading_error; headings and distances ascending)")
+        return r
+
+    def to_dict(self) -> dict:
+        return {"x0_mm": self.x0, "y0_mm": self.y0, "cell_mm": self.cell,
+                "headings_deg": [round(math.degrees(h), 3) for h in self.headings],
+                "distances_mm": [float(v) for v in self.distances],
+                "ratio": np.round(self.ratio, 3).tolist(),
+                "heading_error_deg": np.round(np.degrees(self.heading_error), 2).tolist()}
+
+    def at(self, leg: str, heading: float, distance: float, x: float, y: float) -> tuple[float, float]:
+        """(ratio, heading error in rad, for this leg) of a kick with the ball at (x, y) mm (torso
+        frame): the nearest tabulated direction and cell, linear between the tabulated distances."""
+        sign = 1.0 if leg == "left" else -1.0
+        i = int(np.argmin(np.abs(self.headings - sign * heading)))
+        ix = round((x - self.x0) / self.cell)
+        iy = round((sign * y - self.y0) / self.cell)
+        nx, ny = self.ratio.shape[2:]
+        if not (0 <= ix < nx and 0 <= iy < ny):
+            return 0.0, 0.0
+        ds = self.distances
+        if distance <= ds[0] or len(ds) == 1:
+            j, f = 0, 0.0
+        elif distance >= ds[-1]:
+            j, f = len(ds) - 2, 1.0
+        else:
+            j = int(np.searchsorted(ds, distance)) - 1
+            f = (distance - ds[j]) / (ds[j + 1] - ds[j])
+        k = min(j + 1, len(ds) - 1)
+        ratio = (1.0 - f) * self.ratio[j, i, ix, iy] + f * self.ratio[k, i, ix, iy]
+        err = (1.0 - f) * self.heading_error[j, i, ix, iy] + f * self.heading_error[k, i, ix, iy]
+        return float(ratio), float(sign * err)

@@ -49,6 +49,9 @@ class SoccerParams:
     circle_radius: float = quantity(380.0, "mm", "radius of the arc walked around the ball")
     kick_reach: str = text("agent/motion/data/kick_reach.json",
                            "the kick engine's reach table (`python -m tools.motion.kick_reach`): where the ball must lie for each leg and direction; relative to the repository root")
+    kick_strength: str = text("agent/motion/data/kick_strength.json",
+                              "the kick engine's strength over its reach (`python -m tools.motion.kick_strength`): how far a kick rolls by where the ball lies; relative to the repository root")
+    kick_min_strength: float = quantity(0.8, "", "a kick is requested only where the engine's measured strength (rolled / requested distance) is at least this")
     kick_reach_margin: float = quantity(15.0, "mm", "the ball must lie this far inside the kick engine's reach for the kick to be requested (the engine measures the ball again)")
     kick_evaluation_range: float = quantity(465.0, "mm", "within this ball distance the kicks are evaluated and the robot steps the ball onto its foot")
     kick_ball_age: float = quantity(0.5, "s", "a kick is asked for only on a ball seen this recently (a ball kicked away while the head was down is not at the feet)")

@@ -48,7 +48,7 @@ from agent.memory.blocks import (
     TeamMessagesIn,
 )
 from spl.field import SPL_2011
-from spl.kick_reach import KickReach
+from spl.kick_reach import KickReach, KickStrength
 from spl.geometry import to_field, to_relative, wrap_angle
 from spl.nao import NAO, STAND_TORSO_HEIGHT, WALK_MAX_OMEGA, WALK_MAX_VX, WALK_MAX_VY
 from spl.rules import attack_sign, ready_position
@@ -74,6 +74,8 @@ class Soccer:
     frame: AttackFrame
     reach: KickReach | None = None
     """the kick engine's reach (where the ball must lie for each kick)"""
+    strength: KickStrength | None = None
+    """the kick engine's strength over its reach (how far a kick from there rolls)"""
     obstacles: list[Obstacle] = field(default_factory=list)
     opponents_a: list[tuple[float, float]] = field(default_factory=list)
     role: str = ""
@@ -486,7 +488,8 @@ class ApproachAndKick(Task):
             req.walk_vx = req.walk_vy = req.walk_omega = 0.0
             s.kick_reason = f"ball rolling at {speed:.0f} mm/s: waiting before the kick"
             return True
-        if reach.reachable(leg, rel_heading, ball.rel_x, ball.rel_y, p.kick_reach_margin):
+        if reach.reachable(leg, rel_heading, ball.rel_x, ball.rel_y, p.kick_reach_margin) \
+                and s.strength.at(leg, rel_heading, chosen.kick.distance, ball.rel_x, ball.rel_y)[0] >= p.kick_min_strength:
             req.kick, req.kick_leg = True, leg
             req.kick_heading, req.kick_distance = rel_heading, chosen.kick.distance
             req.walk_vx = req.walk_vy = req.walk_omega = 0.0
@@ -496,7 +499,8 @@ class ApproachAndKick(Task):
             self.phase, self.wait = "kick", 0
             return True
         # a valid kick exists: step the ball onto the kicking foot, to the spot deepest inside the kick
-        # engine's reach for this direction, without turning away
+        # engine's reach for this direction, without turning away (inside the reach but where the
+        # foot meets it weakly, e.g. at the reach's far edge, the kick would roll a third as far)
         spot_x, spot_y = reach.spot(leg, rel_heading)
         ex, ey = ball.rel_x - spot_x, ball.rel_y - spot_y
         vx, vy = _no_push(ctx, s, _clamp(p.align_gain * ex, -60.0, p.align_max_vx), _clamp(p.align_gain * 1.25 * ey, -p.align_max_vy, p.align_max_vy))
@@ -733,11 +737,12 @@ class SoccerBehaviour(Module):
     provides = (MotionRequest, BehaviourTrace)
     thread = COGNITION
     Params = SoccerParams
-    data_files = {"kick_reach": "json"}
+    data_files = {"kick_reach": "json", "kick_strength": "json"}
 
     def __init__(self, memory, rng, params=None, data=None):
         super().__init__(memory, rng, params, data)
         self.reach = KickReach.from_dict(self.data["kick_reach"])
+        self.strength = KickStrength.from_dict(self.data["kick_strength"])
         self.root = PlaySoccer()
         self.head = ActiveHead()
         self.role = ""
@@ -757,7 +762,7 @@ class SoccerBehaviour(Module):
         f = AttackFrame(sign)
         ti = gs.team_info(ident.team)
         penalized = 0 < ident.player <= len(ti.penalties) and ti.penalties[ident.player - 1] != 0
-        soccer = Soccer(params=p, frame=f, reach=self.reach)
+        soccer = Soccer(params=p, frame=f, reach=self.reach, strength=self.strength)
         if gs.state == "playing" and self.state != "playing":
             self.playing_since = frame.sim_time
         self.state = gs.state

@@ -354,3 +354,18 @@ def test_it_does_not_swing_at_a_rolling_ball_or_at_one_it_has_not_seen_lately():
     assert not req.kick and "not seen" in trace.kick_reason
     req, _ = run(memory(pose=pose, ball=at))
     assert req.kick
+
+
+def test_it_steps_in_rather_than_kick_from_where_the_engine_kicks_weakly():
+    # 225 mm ahead the ball is inside the kick engine's reach, but the swing is ending when the toe
+    # meets it: the measured strength there is about half, so the robot steps in first
+    m = memory(pose=(1000.0, -50.0, 0.0), ball=(1225.0, 0.0))
+    b = soccer_behaviour(m)
+    assert b.reach.reachable("left", 0.0, 225.0, 50.0, SoccerParams().kick_reach_margin)
+    assert b.strength.at("left", 0.0, 3500.0, 225.0, 50.0)[0] < 0.6
+    req, trace = run(m)
+    assert not req.kick and req.walk_vx > 20.0
+    assert trace.kick_reason.startswith("aligning for")
+    # a team that takes any kick the engine takes kicks from there
+    req, _ = run(memory(pose=(1000.0, -50.0, 0.0), ball=(1225.0, 0.0)), params=SoccerParams(kick_min_strength=0.0))
+    assert req.kick and req.kick_leg == "left"

@@ -1,5 +1,6 @@
 """The light world against the PyBullet world: the same walk, ball, falls and kick model."""
 
+import dataclasses
 import json
 import math
 
@@ -111,22 +112,45 @@ def test_a_robot_walking_alone_or_beside_another_does_not_fall():
     assert w.robots["blue-1"].falls == 0 and w.robots["blue-2"].falls == 0
 
 
-def test_a_kick_sends_the_ball_the_measured_distance_in_the_requested_direction():
-    outcome = load_kick_outcome()
+def _kick_from(outcome, ball, heading, distance, seeds=range(20)):
+    """Rolled distances and directions (deg) of a left-leg kick with the ball at `ball` (robot frame)."""
     dists, dirs = [], []
-    for seed in range(20):
+    for seed in seeds:
         w = LightWorld(np.random.default_rng(seed), kick=outcome)
         w.add_robot("blue", 4, 0.0, 0.0, 0.0)
-        w.place_ball(150.0, 50.0)
-        w.set_command("blue-4", 0.0, 0.0, 0.0, None, True, strike=("left", math.radians(-10.0), 2000.0))
+        w.place_ball(*ball)
+        w.set_command("blue-4", 0.0, 0.0, 0.0, None, True, strike=("left", heading, distance))
         for _ in range(600):
             w.step()
-        dists.append(math.hypot(w.ball[0] - 150.0, w.ball[1] - 50.0))
-        dirs.append(math.degrees(math.atan2(w.ball[1] - 50.0, w.ball[0] - 150.0)))
-        assert w.kicks == 1 and "blue-4" in w.touched or True
-    assert np.median(dists) == pytest.approx(2000.0 * (1 + outcome.distance_bias), rel=0.03)
+        assert w.kicks == 1
+        dists.append(math.hypot(w.ball[0] - ball[0], w.ball[1] - ball[1]))
+        dirs.append(math.degrees(math.atan2(w.ball[1] - ball[1], w.ball[0] - ball[0])))
+    return dists, dirs
+
+
+def test_a_kick_sends_the_ball_the_measured_distance_in_the_requested_direction():
+    outcome = load_kick_outcome()
+    heading = math.radians(-10.0)
+    ratio, error = outcome.strength.at("left", heading, 2000.0, 150.0, 50.0)
+    assert ratio == pytest.approx(1.0 + outcome.distance_bias, abs=0.1)  # the table agrees with the spot's summary
+    dists, dirs = _kick_from(outcome, (150.0, 50.0), heading, 2000.0)
+    assert np.median(dists) == pytest.approx(2000.0 * ratio, rel=0.03)
     assert np.std(dists) / 2000.0 == pytest.approx(outcome.distance_sigma, rel=0.5)
-    assert np.median(dirs) == pytest.approx(-10.0, abs=1.0)
+    assert np.median(dirs) == pytest.approx(-10.0 + math.degrees(error), abs=1.0)
+    # without the strength table: the spot's summary wherever the ball lies
+    plain = dataclasses.replace(outcome, strength=None)
+    dists, _ = _kick_from(plain, (150.0, 50.0), heading, 2000.0)
+    assert np.median(dists) == pytest.approx(2000.0 * (1 + outcome.distance_bias), rel=0.03)
+
+
+def test_a_kick_from_the_far_edge_of_the_reach_rolls_as_short_as_the_engines():
+    outcome = load_kick_outcome()
+    ratio, _ = outcome.strength.at("left", 0.0, 2500.0, 225.0, 45.0)
+    assert 0.1 < ratio < 0.5  # measured in the PyBullet world: the swing is ending when the toe arrives
+    near, _ = _kick_from(outcome, (150.0, 45.0), 0.0, 2500.0, seeds=range(5))
+    far, _ = _kick_from(outcome, (225.0, 45.0), 0.0, 2500.0, seeds=range(5))
+    assert np.median(far) == pytest.approx(2500.0 * ratio, rel=0.1)
+    assert np.median(far) < 0.5 * np.median(near)
 
 
 def test_a_kick_that_misses_the_ball_leaves_it():

@@ -40,6 +40,7 @@ from field_server.officiating import Officials
 from field_server.referee import RefereeParams
 from gamecontroller.state_machine import GameController, MatchRules
 from spl.enums import Penalty
+from spl.kick_reach import KickStrength
 from spl.messages import GameState
 from spl.penalties import load_referee_config
 from spl.protocol import RefereeEvent
@@ -51,6 +52,7 @@ from teamcomm.radio import RadioConfig
 
 ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
 KICK_OUTCOME_PATH = os.path.join(os.path.dirname(__file__), "data", "kick_outcome.json")
+KICK_STRENGTH_PATH = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..", "agent", "motion", "data", "kick_strength.json"))
 WORLD_MODELS = ("ground_truth", "simple", "ukf")
 PENALTY_NAMES = {int(p): p.name.lower() for p in Penalty}
 GC_PERIOD_TICKS = 10
@@ -77,9 +79,14 @@ def fewer_collections():
         gc.unfreeze()
 
 
-def load_kick_outcome(path: str = KICK_OUTCOME_PATH) -> KickOutcome:
+def load_kick_outcome(path: str = KICK_OUTCOME_PATH, strength_path: str | None = KICK_STRENGTH_PATH) -> KickOutcome:
+    """The kick engine's measured result, with its strength over the reach (`strength_path`; None: without)."""
+    strength = None
+    if strength_path is not None:
+        with open(strength_path) as fh:
+            strength = KickStrength.from_dict(json.load(fh))
     with open(path) as fh:
-        return KickOutcome.from_dict(json.load(fh))
+        return KickOutcome.from_dict(json.load(fh), strength)
 
 
 @dataclass
