@@ -7,7 +7,8 @@ block each other: a robot walking into another does not move it; its walk target
 (up to `MAX_TARGET_LAG`, as in the PyBullet world), which presses both robots with a force up to
 `BASE_MAX_FORCE`, and the fall rule of the PyBullet world (`BalanceRule`) turns a sustained push
 into a fall, a lie and a get-up. A walking robot pushes the ball, and the ball bounces off robots and
-posts.
+posts; for the ball a robot is a box (its feet and legs, measured against the PyBullet NAO), so a
+ball kicked into a robot's front stops there as in PyBullet rather than glancing off a round body.
 
 Kicks: the light world swings no leg. A command with `kick_strike` (the light motion's contact
 moment) kicks the ball when it lies in front of the robot's feet, with the kick engine's measured
@@ -102,8 +103,14 @@ class LightSettings:
     """mm: robots are discs of this radius for each other and the posts. Measured against the PyBullet
     world: its legs yield to a push, so a push builds up when the 80 x 110 mm torsos meet, about
     85 mm (front to front) to 130 mm (side by side) between centres."""
-    ball_contact_radius: float = 90.0
-    """mm: the ball touches a robot at this distance from its centre plus the ball radius."""
+    ball_contact_front: float = 108.5
+    """mm: the robot's body, for the ball, is the box from `-ball_contact_back` to this (forward, from
+    its centre) by `2 * ball_contact_side` wide (the feet and legs). Measured in the PyBullet world
+    (a ball rolled at a standing robot stops with its centre 141 mm in front of it, 85 mm behind,
+    127 mm beside; one 90 mm off-centre still stops in front, one 100 mm off glances off): a ball
+    kicked into a robot's front stops there, as in PyBullet, instead of glancing off a round body."""
+    ball_contact_back: float = 52.5
+    ball_contact_side: float = 94.5
     ball_robot_restitution: float = bounce(BALL_RESTITUTION, ROBOT_RESTITUTION)
     """Part of the ball's speed towards a robot that it keeps bouncing off (as Bullet combines the PyBullet world's)."""
     ball_post_restitution: float = bounce(BALL_RESTITUTION, POST_RESTITUTION)
@@ -390,20 +397,33 @@ class LightWorld:
             by += vy * f
             vx *= slower / speed
             vy *= slower / speed
-        reach = st.ball_contact_radius + g.ball_radius
+        front, back, side, radius = st.ball_contact_front, st.ball_contact_back, st.ball_contact_side, g.ball_radius
+        reach = math.hypot(max(front, back), side) + radius
         for r in robots:
             dx, dy = bx - r.x, by - r.y
             if dx >= reach or dx <= -reach or dy >= reach or dy <= -reach:
                 continue
-            dist = math.hypot(dx, dy)
-            if dist >= reach:
-                continue
-            if dist < 1e-6:
-                dx, dy, dist = math.cos(r.theta), math.sin(r.theta), 1.0
-            ux, uy = dx / dist, dy / dist
-            bx, by = r.x + ux * reach, r.y + uy * reach
-            # the robot's own speed along the normal (a walking robot pushes the ball)
+            # the ball against the robot's box (its frame): the nearest point of the box, and the normal
             c, s = math.cos(r.theta), math.sin(r.theta)
+            lx, ly = c * dx + s * dy, -s * dx + c * dy
+            qx = -back if lx < -back else front if lx > front else lx
+            qy = -side if ly < -side else side if ly > side else ly
+            nx, ny = lx - qx, ly - qy
+            dist = math.hypot(nx, ny)
+            if dist >= radius:
+                continue
+            if dist > 1e-6:
+                nx, ny = nx / dist, ny / dist
+                lx, ly = qx + nx * radius, qy + ny * radius
+            else:
+                # the centre inside the box: out over the nearest face
+                gaps = ((front - lx, 1.0, 0.0), (lx + back, -1.0, 0.0), (side - ly, 0.0, 1.0), (ly + side, 0.0, -1.0))
+                _, nx, ny = min(gaps)
+                lx = front + radius if nx > 0 else -back - radius if nx < 0 else lx
+                ly = side + radius if ny > 0 else -side - radius if ny < 0 else ly
+            ux, uy = c * nx - s * ny, s * nx + c * ny
+            bx, by = r.x + c * lx - s * ly, r.y + s * lx + c * ly
+            # the robot's own speed along the normal (a walking robot pushes the ball)
             rvx, rvy = c * r.vel[0] - s * r.vel[1], s * r.vel[0] + c * r.vel[1]
             rn = rvx * ux + rvy * uy
             vn = vx * ux + vy * uy

@@ -202,3 +202,48 @@ def test_light_motion_refuses_the_kicks_the_kick_engine_refuses_in_check_ball():
     for ball, heading in (((235.0, 60.0), math.radians(-30.0)), ((165.0, 100.0), math.radians(-30.0)), ((300.0, 50.0), 0.0)):
         active, strikes, refused = _light_kick(ball, heading)
         assert (strikes, refused) == (0, 1) and active == pytest.approx(0.3, abs=0.05), (ball, active)
+
+
+def _rest_against_a_standing_robot(world, step, start, velocity):
+    """Where a ball rolled at a robot standing at the origin (facing +x) comes to rest."""
+    world.place_ball(*start)
+    if isinstance(world, FieldWorld):
+        r = world.geometry.ball_radius / 1000.0
+        world.p.resetBaseVelocity(world.ball, (velocity[0] / 1000.0, velocity[1] / 1000.0, 0.0),
+                                  (-velocity[1] / 1000.0 / r, velocity[0] / 1000.0 / r, 0.0))
+    else:
+        world.ball_vel[:] = velocity
+    for _ in range(500):
+        step()
+    x, y = world.ball_state()[:2] if isinstance(world, FieldWorld) else world.ball
+    return x, y
+
+
+@pytest.mark.parametrize("start, velocity", [((600.0, 0.0), (-1600.0, 0.0)), ((600.0, 80.0), (-1600.0, 0.0)),
+                                             ((-600.0, 40.0), (1600.0, 0.0)), ((50.0, 600.0), (0.0, -1600.0))])
+def test_a_ball_rolled_at_a_standing_robot_stops_against_it_where_it_does_in_the_pybullet_world(start, velocity):
+    # its feet and legs are a flat front: a ball kicked into a robot stops there (a round body would
+    # send one 80 mm off-centre away sideways)
+    from agent.memory.blocks import MotionRequest
+    from agent.motion.kick_engine import KickDistanceModel
+    from tools.motion.calibration import KickRig
+
+    rig = KickRig(0, KickDistanceModel.load())
+    try:
+        h = rig.harness
+        rig.world.place_robot(h.key, 0.0, 0.0, 0.0)
+        h.request = MotionRequest(stand=True, head_pitch=0.35, camera="bottom")
+        rig.world.place_ball(3000.0, 3000.0)
+        h.run(0.3)
+        pb = _rest_against_a_standing_robot(rig.world, h.step, start, velocity)
+    finally:
+        rig.close()
+    light = LightWorld(np.random.default_rng(0))
+    light.add_robot("blue", 1, 0.0, 0.0, 0.0)
+
+    def light_step():
+        light.set_command("blue-1", 0.0, 0.0, 0.0, None, False)
+        light.step()
+
+    lt = _rest_against_a_standing_robot(light, light_step, start, velocity)
+    assert lt == pytest.approx(pb, abs=15.0)

@@ -181,9 +181,11 @@ def _two_strikers_verdict(game: HeadlessGame, notes: dict) -> tuple[bool, str]:
 
 
 SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
-    Scenario("kickoff", "From the initial state: ready, set, and blue's kick-off moves the ball out of the centre circle.",
+    Scenario("kickoff", "From the initial state: ready, set, and blue's kick-off moves the ball out of the centre circle "
+             "(the soccer behaviour: red waits outside the circle until the ball is in play, as the rules say; the basic "
+             "baseline's red striker walks in and stands in front of the ball).",
              [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)], 15.0, lambda game: None, _kickoff_done, _kickoff_verdict,
-             from_initial=True, ready_seconds=3.0),
+             from_initial=True, ready_seconds=3.0, behaviour="soccer"),
     Scenario("keeper-clears", "The ball lies in blue's penalty area; the keeper walks to it and kicks it out of the area.",
              ["blue-1"], 30.0, _keeper_setup, _keeper_done, _keeper_verdict),
     Scenario("lone-striker", "Blue's striker alone with the ball on the centre spot scores in the yellow goal.",
