@@ -87,10 +87,12 @@ class SoccerParams:
     supporter_side: float = quantity(900.0, "mm", "... and this far to the side, towards the field's centre")
     defender_distance: float = quantity(1700.0, "mm", "the defender stands this far from the own goal towards the ball")
     keeper_distance: float = quantity(400.0, "mm", "the keeper stands this far in front of the goal centre towards the ball")
+    own_area_margin: float = quantity(150.0, "mm", "a field player this near its own penalty area does not walk into it (the illegal defender rule; 0: off)")
     keeper_clear_margin: float = quantity(250.0, "mm", "the keeper clears balls up to this far outside its penalty area")
     # ---- obstacle avoidance
     avoid_radius: float = quantity(550.0, "mm", "robots closer than this push the walk away")
     avoid_gain: float = quantity(1.0, "", "strength of the push away from a robot")
+    position_ball_clearance: float = quantity(450.0, "mm", "a robot walking to its position (not to the ball) keeps this far from the ball: it does not cross the contest there (0: off)")
     yield_distance: float = quantity(700.0, "mm", "a non-chaser this close to the chasing teammate backs off")
     contest_distance: float = quantity(900.0, "mm", "within this of the ball the chaser no longer walks around opponents")
     # ---- head

@@ -100,9 +100,12 @@ def _clamp(v: float, lo: float, hi: float) -> float:
     return lo if v < lo else hi if v > hi else v
 
 
-def walk_to(ctx: Context, x: float, y: float, theta: float | None, speed: float = 1.0, avoid: str = "all") -> float:
+def walk_to(ctx: Context, x: float, y: float, theta: float | None, speed: float = 1.0, avoid: str = "all",
+            clear_ball: bool = False) -> float:
     """Omnidirectional walk towards a field pose, pushed away from nearby robots (`avoid`: "all",
-    "teammates" when contesting the ball with opponents, "none"); the remaining distance (mm)."""
+    "teammates" when contesting the ball with opponents, "none") and, with `clear_ball`, around the
+    ball (a robot walking to its position does not cross the contest at the ball); the remaining
+    distance (mm)."""
     pose = ctx.pose
     me = (pose.x, pose.y, pose.theta)
     rx, ry = to_relative(me, x, y)
@@ -123,6 +126,12 @@ def walk_to(ctx: Context, x: float, y: float, theta: float | None, speed: float 
         vx, vy = _avoid(ctx, vx, vy, teammates_only=avoid == "teammates")
         if avoid == "teammates":
             vx, vy = _no_push(ctx, ctx.soccer, vx, vy)
+    if clear_ball:
+        ball, radius = ctx.ball, ctx.soccer.params.position_ball_clearance
+        if ball.valid and radius > 0.0:
+            bd = math.hypot(ball.rel_x, ball.rel_y)
+            if 1.0 < bd < radius and bd < d:
+                vx, vy = _push_away(vx, vy, ball.rel_x, ball.rel_y, bd, radius, ctx.soccer.params.avoid_gain)
     req = ctx.request
     req.walk_vx, req.walk_vy = _clamp(vx, -WALK_MAX_VX, WALK_MAX_VX), _clamp(vy, -WALK_MAX_VY, WALK_MAX_VY)
     req.walk_omega = _clamp(1.5 * face, -WALK_MAX_OMEGA, WALK_MAX_OMEGA)
@@ -149,17 +158,23 @@ def _avoid(ctx: Context, vx: float, vy: float, teammates_only: bool = False) -> 
         radius = yield_radius if (o.chasing and yields) else avoid_radius
         if d >= radius or d < 1.0:
             continue
-        push = p.avoid_gain * (radius - d) / radius
-        ux, uy = -ox / d, -oy / d
-        # stop walking into it, and step sideways around it
-        toward = (vx * ox + vy * oy) / d
-        if toward > 0.0:
-            vx -= toward * ox / d * min(1.0, 2.0 * push)
-            vy -= toward * oy / d * min(1.0, 2.0 * push)
-        vx += push * WALK_MAX_VX * ux
-        # straight ahead: step to the side it is not on
-        side = -math.copysign(1.0, oy) if oy != 0.0 else 1.0
-        vy += push * WALK_MAX_VY * (uy if abs(uy) > 0.2 else 0.6 * side)
+        vx, vy = _push_away(vx, vy, ox, oy, d, radius, p.avoid_gain)
+    return vx, vy
+
+
+def _push_away(vx: float, vy: float, ox: float, oy: float, d: float, radius: float, gain: float) -> tuple[float, float]:
+    """The walk (vx, vy) pushed away from something at (ox, oy) (robot frame, `d` mm away, inside
+    `radius`): the part towards it removed and a step sideways around it."""
+    push = gain * (radius - d) / radius
+    ux, uy = -ox / d, -oy / d
+    toward = (vx * ox + vy * oy) / d
+    if toward > 0.0:
+        vx -= toward * ox / d * min(1.0, 2.0 * push)
+        vy -= toward * oy / d * min(1.0, 2.0 * push)
+    vx += push * WALK_MAX_VX * ux
+    # straight ahead: step to the side it is not on
+    side = -math.copysign(1.0, oy) if oy != 0.0 else 1.0
+    vy += push * WALK_MAX_VY * (uy if abs(uy) > 0.2 else 0.6 * side)
     return vx, vy
 
 
@@ -280,8 +295,10 @@ class Stand(Task):
 
 
 class GoToPosition(Task):
+    """Walk to a position (supporter, defender, keeper, kick-off waits), around the ball."""
+
     def step(self, ctx):
-        walk_to(ctx, self.params["x"], self.params["y"], self.params.get("theta"))
+        walk_to(ctx, self.params["x"], self.params["y"], self.params.get("theta"), clear_ball=True)
 
 
 class SearchBall(Task):
@@ -688,6 +705,34 @@ class Keeper(Task):
         return GoToPosition(x=round(fx, -1), y=round(fy, -1), theta=round(s.frame.field_angle(0.0), 1))
 
 
+def _keep_out_of_own_penalty_area(ctx: Context, margin: float) -> None:
+    """A field player in its own penalty area is an illegal defender: within `margin` of the area
+    the part of any walk that goes into it is removed, and from inside the robot walks out over the
+    nearer edge (the front or the side)."""
+    if margin <= 0.0:
+        return
+    s: Soccer = ctx.soccer
+    pose, req = ctx.pose, ctx.request
+    ax, ay = s.frame.point(pose.x, pose.y)
+    out_front = ax - (-G.half_length + G.penalty_area_depth)  # > 0: in front of the area
+    out_side = abs(ay) - G.penalty_area_width / 2  # > 0: beside it
+    if out_front > margin or out_side > margin:
+        return
+    th = s.frame.angle(pose.theta)
+    c, sn = math.cos(th), math.sin(th)
+    wx, wy = c * req.walk_vx - sn * req.walk_vy, sn * req.walk_vx + c * req.walk_vy  # attack frame
+    side = 1.0 if ay >= 0.0 else -1.0
+    if out_front >= out_side:
+        wx = max(wx, 0.0 if out_front > 0.0 else 0.6 * WALK_MAX_VX)
+    else:
+        wy = side * max(side * wy, 0.0 if out_side > 0.0 else 0.6 * WALK_MAX_VY)
+    if req.kick and max(out_front, out_side) < 0.0:
+        req.kick = False  # no kick from inside: walk out first
+    req.walk_vx, req.walk_vy = c * wx + sn * wy, -sn * wx + c * wy
+    req.stand = False if (req.walk_vx or req.walk_vy) else req.stand
+    ctx.trace.append(f"own penalty area: {'inside' if max(out_front, out_side) < 0 else 'at its edge'}, not walking in")
+
+
 def _diff(a, b):
     return (a[0] - b[0], a[1] - b[1])
 
@@ -790,6 +835,8 @@ class SoccerBehaviour(Module):
         ctx = Context(frame=frame, game=gs, ident=ident, pose=pose, ball=ball, sensors=m.get(SensorReadings),
                       sign=sign, penalized=penalized, soccer=soccer, request=MotionRequest())
         self.root.run(ctx)
+        if self.role not in ("", R.KEEPER) and gs.state == "playing":
+            _keep_out_of_own_penalty_area(ctx, p.own_area_margin)
         self.head.run(ctx)
         m.set(ctx.request)
         src = ball.source if ball.source != "teammate" else f"teammate {ball.source_player}"

@@ -369,3 +369,39 @@ def test_it_steps_in_rather_than_kick_from_where_the_engine_kicks_weakly():
     # a team that takes any kick the engine takes kicks from there
     req, _ = run(memory(pose=(1000.0, -50.0, 0.0), ball=(1225.0, 0.0)), params=SoccerParams(kick_min_strength=0.0))
     assert req.kick and req.kick_leg == "left"
+
+
+def test_a_supporter_walking_back_to_its_position_goes_around_the_ball():
+    # ahead of the ball, its place is 0.9 m behind it: the straight way crosses the ball (and the
+    # chasers contesting it)
+    mate = dict(player=4, x=1100.0, y=300.0, theta=0.0, ball_x=1500.0, ball_y=50.0, ball_age=0.1, role="chaser")
+    keeper = dict(player=1, x=-2600.0, y=0.0, theta=0.0, ball_x=1500.0, ball_y=50.0, ball_age=0.1, role="keeper")
+    defender = dict(player=2, x=-1200.0, y=0.0, theta=0.0, ball_x=1500.0, ball_y=50.0, ball_age=0.1, role="defender")
+
+    def towards_ball(params=None):
+        m = memory(player=3, pose=(1800.0, 0.0, math.pi), ball=(1500.0, 50.0), mates=[mate, keeper, defender])
+        req, trace = run(m, params=params)
+        assert trace.role == "supporter" and any("GoToPosition" in line for line in trace.lines)
+        b = m.get(BallModel)
+        return (req.walk_vx * b.rel_x + req.walk_vy * b.rel_y) / math.hypot(b.rel_x, b.rel_y)
+
+    assert towards_ball(SoccerParams(position_ball_clearance=0.0)) > 30.0  # straight at it
+    assert towards_ball() < 0.0
+
+
+def test_a_field_player_going_round_a_ball_beside_its_penalty_area_does_not_walk_into_it():
+    # the ball beside the own penalty area near the goal line: the way behind it crosses the area
+    def field_vx(params=None, pose=(-2300.0, 900.0, math.pi)):
+        m = memory(player=4, pose=pose, ball=(-2750.0, 1450.0))
+        req, trace = run(m, params=params)
+        assert trace.role == "chaser"
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        return c * req.walk_vx - s * req.walk_vy, trace
+
+    vx, _ = field_vx(SoccerParams(own_area_margin=0.0))
+    assert vx < -20.0  # without the rule: straight into the area (x < -2400 is in it)
+    vx, trace = field_vx()
+    assert vx >= -1e-6 and any("own penalty area" in line for line in trace.lines)
+    # from inside, out over the nearer edge (the front, 50 mm away)
+    vx, trace = field_vx(pose=(-2450.0, 900.0, math.pi))
+    assert vx > 50.0 and any("inside" in line for line in trace.lines)

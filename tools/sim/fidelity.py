@@ -1,6 +1,6 @@
 """Fidelity: do headless games and PyBullet oracle matches play the same game, statistically?
 
-    python -m tools.sim.fidelity --games 20 --half-seconds 120 --matches runs/fid1 runs/fid2 ...
+    python -m tools.sim.fidelity --games 20 --half-seconds 120 [--behaviour soccer] --matches runs/fid1 runs/fid2 ...
 
 Headless games (`spl sim`, ground-truth world model by default, or `--world-model simple` for the
 same modules as the oracle matches) with seeds 1..N, and the match folders of
@@ -18,6 +18,7 @@ import json
 import os
 import sys
 
+from agent.parameters import provider_groups
 from tools.sim.sweep import mean_interval
 
 FIGURES = ("goals_per_10min", "ball_in_blue_half", "falls_per_10min", "penalties_per_10min", "ball_within_500mm_of_centre_line")
@@ -81,12 +82,18 @@ def match_figures(run_dir: str) -> dict:
             "ball_within_500mm_of_centre_line": centre / playing if playing else 0.0, "playing_seconds": playing}
 
 
-def play_headless(seeds: list[int], half_seconds: float, world_model: str) -> list[dict]:
-    from tools.sim.game import GameSettings, HeadlessGame
+def play_headless(seeds: list[int], half_seconds: float, world_model: str, behaviour: str | None = None) -> list[dict]:
+    """Headless games of `behaviour` against itself (None: the default behaviour)."""
+    from tools.sim.game import GameSettings, HeadlessGame, default_config
+    from tools.sim.params import agent_config
 
+    teams = {}
+    if behaviour is not None:
+        config = agent_config(default_config(world_model), {"team_config": None, "params": []}, behaviour)
+        teams = {"blue": config, "red": config}
     out = []
     for seed in seeds:
-        game = HeadlessGame(GameSettings(seed=seed, half_seconds=half_seconds, halves=1, world_model=world_model))
+        game = HeadlessGame(GameSettings(seed=seed, half_seconds=half_seconds, halves=1, world_model=world_model, **teams))
         centre = [0.0]
 
         def watch(g, centre=centre):
@@ -113,10 +120,12 @@ def command(argv: list[str]) -> int:
     ap.add_argument("--games", type=int, default=20)
     ap.add_argument("--half-seconds", type=float, default=120.0)
     ap.add_argument("--world-model", default="simple")
+    ap.add_argument("--behaviour", choices=sorted(provider_groups()["behaviour"].sets), default=None,
+                    help="behaviour of both teams in the headless games (the matches' `spl match --behaviour`; default: the default set)")
     ap.add_argument("--matches", nargs="*", default=[], help="match folders (runs/<match-id>)")
     args = ap.parse_args(argv)
-    result = {"headless": aggregate(play_headless(list(range(1, args.games + 1)), args.half_seconds, args.world_model)),
-              "world_model": args.world_model}
+    result = {"headless": aggregate(play_headless(list(range(1, args.games + 1)), args.half_seconds, args.world_model, args.behaviour)),
+              "world_model": args.world_model, "behaviour": args.behaviour or provider_groups()["behaviour"].default}
     if args.matches:
         rows = [match_figures(d) for d in args.matches]
         result["pybullet_oracle_matches"] = aggregate(rows)
