@@ -27,7 +27,10 @@ class KickReachError(ValueError):
 
 
 @dataclass(frozen=True)
-class KickReach:
+class _LegGrid:
+    """Per left-leg kick direction, a grid of ball positions in the torso frame; the right leg's
+    kick is the left leg's mirrored (y and direction negated)."""
+
     x0: float
     """mm: ball x (forward, torso frame) of the grid's first row."""
     y0: float
@@ -36,6 +39,25 @@ class KickReach:
     """mm: grid spacing."""
     headings: np.ndarray
     """rad: the left leg's kick directions tabulated (ascending)."""
+
+    def _heading_index(self, leg: str, heading: float) -> tuple[int, float]:
+        """Index of the nearest tabulated direction, and the y sign (-1 for the right leg's mirror)."""
+        sign = 1.0 if leg == "left" else -1.0
+        i = int(np.argmin(np.abs(self.headings - sign * heading)))
+        return i, sign
+
+    def _cell(self, leg: str, heading: float, x: float, y: float, nx: int, ny: int) -> tuple[int, int, int, float] | None:
+        """(direction index, ix, iy, y sign) of the ball at (x, y) mm for this kick; None off the grid."""
+        i, sign = self._heading_index(leg, heading)
+        ix = round((x - self.x0) / self.cell)
+        iy = round((sign * y - self.y0) / self.cell)
+        if not (0 <= ix < nx and 0 <= iy < ny):
+            return None
+        return i, ix, iy, sign
+
+
+@dataclass(frozen=True)
+class KickReach(_LegGrid):
     depth: np.ndarray
     """mm, shape (headings, nx, ny): distance of each ball position inside the reachable region."""
     spots: np.ndarray
@@ -62,22 +84,10 @@ class KickReach:
                 "headings_deg": [round(math.degrees(h), 3) for h in self.headings],
                 "depth_mm": [[[round(float(v), 1) for v in row] for row in grid] for grid in self.depth]}
 
-    def _heading_index(self, leg: str, heading: float) -> tuple[int, float]:
-        """Index of the nearest tabulated direction, and the y sign (-1 for the right leg's mirror)."""
-        sign = 1.0 if leg == "left" else -1.0
-        h = sign * heading
-        i = int(np.argmin(np.abs(self.headings - h)))
-        return i, sign
-
     def depth_at(self, leg: str, heading: float, x: float, y: float) -> float:
         """mm the ball at (x, y) (torso frame) lies inside the reach of this kick; 0 outside."""
-        i, sign = self._heading_index(leg, heading)
-        ix = round((x - self.x0) / self.cell)
-        iy = round((sign * y - self.y0) / self.cell)
-        nx, ny = self.depth.shape[1:]
-        if not (0 <= ix < nx and 0 <= iy < ny):
-            return 0.0
-        return float(self.depth[i, ix, iy])
+        c = self._cell(leg, heading, x, y, *self.depth.shape[1:])
+        return 0.0 if c is None else float(self.depth[c[0], c[1], c[2]])
 
     def reachable(self, leg: str, heading: float, x: float, y: float, margin: float = 0.0) -> bool:
         """Whether the kick engine takes this kick with the ball at (x, y), at least `margin` mm inside."""
@@ -92,7 +102,7 @@ class KickReach:
 
 
 @dataclass(frozen=True)
-class KickStrength:
+class KickStrength(_LegGrid):
     """How much of the requested distance the kick engine gives the ball, by where the ball lies.
 
     Measured in the PyBullet world (`python -m tools.motion.kick_strength`, into
@@ -104,14 +114,6 @@ class KickStrength:
     the direction error. Mirrored for the right leg like `KickReach`. Units: mm, rad.
     """
 
-    x0: float
-    """mm: ball x (forward, torso frame) of the grid's first row."""
-    y0: float
-    """mm: ball y (left) of the grid's first column."""
-    cell: float
-    """mm: grid spacing."""
-    headings: np.ndarray
-    """rad: the left leg's kick directions tabulated (ascending)."""
     distances: np.ndarray
     """mm: the requested distances tabulated (ascending)."""
     ratio: np.ndarray
@@ -145,22 +147,10 @@ class KickStrength:
     def at(self, leg: str, heading: float, distance: float, x: float, y: float) -> tuple[float, float]:
         """(ratio, heading error in rad, for this leg) of a kick with the ball at (x, y) mm (torso
         frame): the nearest tabulated direction and cell, linear between the tabulated distances."""
-        sign = 1.0 if leg == "left" else -1.0
-        i = int(np.argmin(np.abs(self.headings - sign * heading)))
-        ix = round((x - self.x0) / self.cell)
-        iy = round((sign * y - self.y0) / self.cell)
-        nx, ny = self.ratio.shape[2:]
-        if not (0 <= ix < nx and 0 <= iy < ny):
+        c = self._cell(leg, heading, x, y, *self.ratio.shape[2:])
+        if c is None:
             return 0.0, 0.0
-        ds = self.distances
-        if distance <= ds[0] or len(ds) == 1:
-            j, f = 0, 0.0
-        elif distance >= ds[-1]:
-            j, f = len(ds) - 2, 1.0
-        else:
-            j = int(np.searchsorted(ds, distance)) - 1
-            f = (distance - ds[j]) / (ds[j + 1] - ds[j])
-        k = min(j + 1, len(ds) - 1)
-        ratio = (1.0 - f) * self.ratio[j, i, ix, iy] + f * self.ratio[k, i, ix, iy]
-        err = (1.0 - f) * self.heading_error[j, i, ix, iy] + f * self.heading_error[k, i, ix, iy]
+        i, ix, iy, sign = c
+        ratio = np.interp(distance, self.distances, self.ratio[:, i, ix, iy])
+        err = np.interp(distance, self.distances, self.heading_error[:, i, ix, iy])
         return float(ratio), float(sign * err)

@@ -14,6 +14,7 @@ two sources can be compared figure by figure.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -85,11 +86,10 @@ def match_figures(run_dir: str) -> dict:
 def play_headless(seeds: list[int], half_seconds: float, world_model: str, behaviour: str | None = None) -> list[dict]:
     """Headless games of `behaviour` against itself (None: the default behaviour)."""
     from tools.sim.game import GameSettings, HeadlessGame, default_config
-    from tools.sim.params import agent_config
 
     teams = {}
     if behaviour is not None:
-        config = agent_config(default_config(world_model), {"team_config": None, "params": []}, behaviour)
+        config = dataclasses.replace(default_config(world_model), behaviour=behaviour)
         teams = {"blue": config, "red": config}
     out = []
     for seed in seeds:
