@@ -7,8 +7,16 @@ same modules as the oracle matches) with seeds 1..N, and the match folders of
 `spl match --perception oracle --world-model simple --half-seconds 120 --halves 1 --seed K` runs, are
 reduced to the same per-game figures: goals per 10 minutes of playing time, the share of playing time
 the ball spent in each team's half and within 0.5 m of the centre line, falls and penalties per 10 minutes. Each figure
-is given as the mean over the games with its 95 % interval (normal; games are independent), so the
-two sources can be compared figure by figure.
+is given as its value over all the games with a 95 % interval, so the two sources can be compared
+figure by figure:
+
+- a share (of playing time): the mean over the games, Student's t interval (games are independent;
+  a handful of matches needs t, not the normal 1.96), kept within [0, 1];
+- a rate (goals, falls, penalties per 10 minutes): the events of all games over their playing time,
+  with the wider of the exact Poisson interval of that count (never below 0; a figure with no event
+  still has an upper bound) and Student's t interval of the per-game rates, kept at 0 or above
+  (events that come in bunches, such as falls in a pushing fight, vary from game to game more than
+  Poisson says).
 """
 
 from __future__ import annotations
@@ -19,10 +27,47 @@ import json
 import os
 import sys
 
+import math
+import statistics
+
+from scipy import stats
+
 from agent.parameters import provider_groups
-from tools.sim.sweep import mean_interval
 
 FIGURES = ("goals_per_10min", "ball_in_blue_half", "falls_per_10min", "penalties_per_10min", "ball_within_500mm_of_centre_line")
+RATES = {"goals_per_10min": "goals", "falls_per_10min": "falls", "penalties_per_10min": "penalties"}
+"""The rates, each with the count it is made of (a row's field)."""
+LEVEL = 0.95
+
+
+def share_interval(values: list[float], level: float = LEVEL) -> tuple[float, float, float]:
+    """Mean of per-game shares and its Student's t interval, within [0, 1]."""
+    n = len(values)
+    if n == 0:
+        return (math.nan, math.nan, math.nan)
+    m = statistics.fmean(values)
+    if n < 2:
+        return (m, math.nan, math.nan)
+    half = stats.t.ppf(0.5 + level / 2, n - 1) * statistics.stdev(values) / math.sqrt(n)
+    return (m, max(0.0, m - half), min(1.0, m + half))
+
+
+def rate_interval(counts: list[int], seconds: list[float], per: float = 600.0, level: float = LEVEL) -> tuple[float, float, float]:
+    """Events per `per` seconds over all games (`counts[i]` events in `seconds[i]`), with the wider of
+    the exact (Garwood) Poisson interval of the total and Student's t interval of the per-game rates."""
+    total, time = sum(counts), sum(seconds)
+    if time <= 0.0:
+        return (math.nan, math.nan, math.nan)
+    k = per / time
+    alpha = 1.0 - level
+    lo = 0.0 if total == 0 else stats.chi2.ppf(alpha / 2, 2 * total) / 2
+    hi = stats.chi2.ppf(1.0 - alpha / 2, 2 * total + 2) / 2
+    rate, lo, hi = total * k, lo * k, hi * k
+    rates = [c / s * per for c, s in zip(counts, seconds) if s > 0.0]
+    if len(rates) >= 2:
+        half = stats.t.ppf(0.5 + level / 2, len(rates) - 1) * statistics.stdev(rates) / math.sqrt(len(rates))
+        lo, hi = min(lo, max(0.0, rate - half)), max(hi, rate + half)
+    return (rate, lo, hi)
 
 
 def headless_figures(summary: dict, centre_share: float) -> dict:
@@ -33,7 +78,8 @@ def headless_figures(summary: dict, centre_share: float) -> dict:
     goals = summary["score"]["blue"] + summary["score"]["red"]
     return {"goals_per_10min": goals / playing * 600.0, "ball_in_blue_half": blue / total if total else 0.5,
             "falls_per_10min": summary["falls"] / playing * 600.0, "penalties_per_10min": summary["penalties"] / playing * 600.0,
-            "ball_within_500mm_of_centre_line": centre_share}
+            "ball_within_500mm_of_centre_line": centre_share, "goals": goals, "falls": summary["falls"],
+            "penalties": summary["penalties"], "playing_seconds": playing}
 
 
 def match_figures(run_dir: str) -> dict:
@@ -80,7 +126,8 @@ def match_figures(run_dir: str) -> dict:
     goals = int(score.get("blue", 0)) + int(score.get("red", 0))
     return {"goals_per_10min": goals / playing * 600.0 if playing else 0.0, "ball_in_blue_half": blue_time / playing if playing else 0.5,
             "falls_per_10min": falls / playing * 600.0 if playing else 0.0, "penalties_per_10min": penalties / playing * 600.0 if playing else 0.0,
-            "ball_within_500mm_of_centre_line": centre / playing if playing else 0.0, "playing_seconds": playing}
+            "ball_within_500mm_of_centre_line": centre / playing if playing else 0.0, "playing_seconds": playing,
+            "goals": goals, "falls": falls, "penalties": penalties}
 
 
 def play_headless(seeds: list[int], half_seconds: float, world_model: str, behaviour: str | None = None) -> list[dict]:
@@ -103,14 +150,18 @@ def play_headless(seeds: list[int], half_seconds: float, world_model: str, behav
 
         game.on_tick = watch
         s = game.run()
-        out.append(headless_figures(s, centre[0] / s["playing_seconds"] if s["playing_seconds"] else 0.0))
+        # the game's own playing time, not the summary's rounded one: the share stays within [0, 1]
+        out.append(headless_figures(s, centre[0] / game.playing_seconds if game.playing_seconds else 0.0))
     return out
 
 
 def aggregate(rows: list[dict]) -> dict:
     out = {"games": len(rows)}
     for f in FIGURES:
-        m, lo, hi = mean_interval([r[f] for r in rows])
+        if f in RATES:
+            m, lo, hi = rate_interval([r[RATES[f]] for r in rows], [r["playing_seconds"] for r in rows])
+        else:
+            m, lo, hi = share_interval([r[f] for r in rows])
         out[f] = {"mean": round(m, 3), "ci95": [round(lo, 3), round(hi, 3)]}
     return out
 
