@@ -332,7 +332,10 @@ def command(argv: list[str]) -> int:
                        # process CPU (all threads) between the first and the last tick, and per tick after the first
                        "cpu_seconds": round(cpu_last - cpu_first, 3),
                        "cpu_ms_per_tick": round((cpu_last - cpu_first) / max(1, cpu_ticks - 1) * 1000.0, 4),
-                       "answer_cpu_ms_per_tick": round(interface.answer_cpu / max(1, interface.answered) * 1000.0, 4) if interface else 0.0}
+                       "answer_cpu_ms_per_tick": round(interface.answer_cpu / max(1, interface.answered) * 1000.0, 4) if interface else 0.0,
+                       # main-thread CPU per answered tick in each stage of the tick (SimulatorInterface.stage_cpu)
+                       "stage_cpu_ms_per_tick": {k: round(v / max(1, interface.answered) * 1000.0, 4) for k, v in interface.stage_cpu.items()}
+                       if interface else {}}
             try:
                 with open(os.path.join(out_dir, f"{args.log_name or name}.summary.json"), "w") as fh:
                     json.dump(summary, fh)

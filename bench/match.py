@@ -6,8 +6,8 @@ factor, the cores the processes used together and each process kind's CPU share 
 counts its own CPU, all threads, from its first tick), the agents' CPU per motion tick, the field
 server's per-tick phase times (wall and main-thread CPU: controller exchange, publishing frames,
 logging the truth, waiting for agents, physics) and its serial work per tick (everything but the
-wait for the agents and the truth log, which runs while they compute); physics alone for
-comparison.
+wait for the agents and the truth log, which runs while they compute), the agents' main-thread CPU
+per tick by stage (receive, inputs, modules, answer, log); physics alone for comparison.
 """
 
 from __future__ import annotations
@@ -37,8 +37,10 @@ def one_match(kind: str, half_seconds: str, seed: str) -> dict:
         if r.returncode != 0:
             return {"error": r.stderr.strip().splitlines()[-1] if r.stderr.strip() else f"exit {r.returncode}"}
         summary = json.loads(r.stdout)
-        with open(os.path.join(os.path.dirname(summary["logs"]["field"]), "field.summary.json")) as fh:
+        run_dir = os.path.dirname(summary["logs"]["field"])
+        with open(os.path.join(run_dir, "field.summary.json")) as fh:
             field = json.load(fh)
+        agent_stages = _agent_stages(run_dir, list(summary.get("agents", {})))
     tick = field.get("tick_ms", {})
     return {
         "match": {"kind": kind, **k, "seed": int(seed), "sim_seconds": summary["sim_seconds"], "wall_seconds": summary["wall_seconds"],
@@ -49,8 +51,26 @@ def one_match(kind: str, half_seconds: str, seed: str) -> dict:
         "field_server_tick_cpu_ms": field.get("tick_cpu_ms", {}),
         "field_server_serial_ms_per_tick": field.get("serial_ms_per_tick", 0.0),
         "field_server_serial_cpu_ms_per_tick": field.get("serial_cpu_ms_per_tick", 0.0),
+        "agent_stage_cpu_ms_per_tick": agent_stages,
         "lockstep_exchange_ms_per_tick": round(tick.get("publish", 0.0) + tick.get("wait_agents", 0.0) + tick.get("controller", 0.0), 3),
     }
+
+
+def _agent_stages(run_dir: str, agents: list[str]) -> dict:
+    """The agents' mean main-thread CPU per tick in each stage of a tick (their summaries' `stage_cpu_ms_per_tick`)."""
+    sums: dict[str, float] = {}
+    count = 0
+    for name in agents:
+        try:
+            with open(os.path.join(run_dir, f"{name}.summary.json")) as fh:
+                stages = json.load(fh).get("stage_cpu_ms_per_tick", {})
+        except (OSError, ValueError):
+            continue
+        if stages:
+            count += 1
+            for k, v in stages.items():
+                sums[k] = sums.get(k, 0.0) + float(v)
+    return {k: round(v / count, 4) for k, v in sums.items()} if count else {}
 
 
 def run(argv: list[str]) -> dict:

@@ -57,6 +57,10 @@ STATUS_PERIOD_TICKS = 50
 """Ticks between robot status packets (2 Hz)."""
 PACKET_WINDOW = 128
 """Packet numbers this far behind the one taken are old (8-bit numbers wrap)."""
+STAGES = ("receive", "inputs", "modules", "answer", "log")
+"""The stages of a tick whose main-thread CPU the interface counts: receiving and checking the
+sensor frame, the other inputs (game state, team messages, truth, camera), the modules, composing
+and sending the answer (team message included), writing the tick's log after the answer."""
 
 
 class StatusSender:
@@ -244,6 +248,8 @@ class SimulatorInterface:
         self.answer_cpu = 0.0
         """CPU seconds of the main thread from a frame's arrival to its answer (the agent's part of a lockstep tick)."""
         self.answered = 0
+        self.stage_cpu = dict.fromkeys(STAGES, 0.0)
+        """CPU seconds of the main thread in each stage of a tick (see `STAGES`)."""
 
     # ---- sensor frames ------------------------------------------------------------------------------
     def _check_frame(self, frame: SensorFrame) -> None:
@@ -451,6 +457,7 @@ class SimulatorInterface:
 
     def run_tick(self) -> bool:
         """Wait for and process one tick; False when the match is over."""
+        r0 = time.thread_time()
         frame = self._next_frame()
         if frame is None:
             return False
@@ -462,6 +469,8 @@ class SimulatorInterface:
         if self.last_tick < 0 and frame.tick > 0:
             self.joined_late = True
         c0 = time.thread_time()
+        stages = self.stage_cpu
+        stages["receive"] += c0 - r0
         hold = getattr(self.recorder, "hold", None)
         if hold is not None:
             hold()  # the tick's log is written after the answer is out (`AgentLog.hold`)
@@ -481,9 +490,11 @@ class SimulatorInterface:
                     mem.set(image)
                     if self.recorder is not None:
                         self.recorder.image(image)
+        c1 = time.thread_time()
         self.runtime.step()
         if self.recorder is not None:
             self.recorder.frame_done(mem)
+        c2 = time.thread_time()
         cmd = mem.get(MotionCommand)
         if cmd.tick != frame.tick and hold is not None:
             self.recorder.release()  # what is held was written before the command got its tick
@@ -496,10 +507,16 @@ class SimulatorInterface:
             team_seq = self.team.last_sent_seq
         self.last_command = CommandFrame(tick=frame.tick, command=cmd, team_sequence=team_seq)
         self.link.send(self.last_command)
-        self.answer_cpu += time.thread_time() - c0
+        c3 = time.thread_time()
+        self.answer_cpu += c3 - c0
         self.answered += 1
         if hold is not None:
             self.recorder.release()
+        c4 = time.thread_time()
+        stages["inputs"] += c1 - c0
+        stages["modules"] += c2 - c1
+        stages["answer"] += c3 - c2
+        stages["log"] += c4 - c3
         if frame.tick % STATUS_PERIOD_TICKS == 0:
             self._status(frame)
         self.last_tick = frame.tick
