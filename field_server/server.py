@@ -47,6 +47,15 @@ def _split(name: str) -> tuple[str, int]:
 
 
 _ROLES: dict[str, str] = {}
+_TEAMS: dict[str, str] = {}
+
+
+def _team(name: str) -> str:
+    """The team of an agent named `team-player` (computed once per name)."""
+    team = _TEAMS.get(name)
+    if team is None:
+        team = _TEAMS[name] = _split(name)[0]
+    return team
 
 
 def _role(name: str) -> str:
@@ -134,6 +143,10 @@ class FieldServer:
         self.stop_requested = threading.Event()
         self.team_empty_since: dict[str, float] = {}
         self.alive: set[str] = set()
+        self.alive_changes = 0
+        """Changes of `alive` so far (a loop that copied `alive` looks again when this moved)."""
+        self._command_names: dict[str, str] = {}
+        """Command key -> robot name, for the robots of this match."""
         self.lost: list[str] = []
         self.readmitted: list[str] = []
         self.departed: set[str] = set()
@@ -196,6 +209,7 @@ class FieldServer:
         key = str(sample.key_expr)
         role = key.split("/alive/", 1)[-1]
         with self.cv:
+            self.alive_changes += 1
             if sample.kind == zenoh.SampleKind.PUT:
                 self.alive.add(role)
             else:
@@ -373,8 +387,12 @@ class FieldServer:
         and nothing of the command reaches the physics.
         """
         key = str(sample.key_expr)
-        parts = key.split("/")
-        name = f"{parts[-3]}-{parts[-2]}" if len(parts) >= 3 else ""
+        name = self._command_names.get(key)
+        if name is None:
+            parts = key.split("/")
+            name = f"{parts[-3]}-{parts[-2]}" if len(parts) >= 3 else ""
+            if name in self.frames_sent:
+                self._command_names[key] = name
         data = sample.payload.to_bytes()
         try:
             cf = unpack(CommandFrame, data)
@@ -413,10 +431,17 @@ class FieldServer:
             self.waker.watch(resend, self._wake_key, self._wake_command)
             started = time.monotonic()
             resent = 0
+            seen_changes = -1
+            waiting: list[str] = []
             while True:
-                with self.cv:
-                    alive = set(self.alive)
-                waiting = [a for a in self.active if a not in decoded and _role(a) in alive]
+                if seen_changes != self.alive_changes:
+                    # who is alive is looked at again only when it changed
+                    with self.cv:
+                        alive = set(self.alive)
+                        seen_changes = self.alive_changes
+                    waiting = [a for a in self.active if a not in decoded and _role(a) in alive]
+                elif waiting:
+                    waiting = [a for a in waiting if a not in decoded]
                 if not waiting:
                     break
                 woken = self._take_command(self.command_sub.recv(), decoded)
@@ -424,6 +449,7 @@ class FieldServer:
                     raise MatchStopped("stopped by a control/stop request")
                 if not woken:
                     continue
+                seen_changes = -1  # woken (someone left, a drop, a resend): everything looked at again
                 waited = time.monotonic() - started
                 if waited >= self.config.command_timeout:
                     # alive but silent for the whole timeout: treated as crashed
@@ -480,11 +506,13 @@ class FieldServer:
             self._truth_to_log = frame
         else:
             self._last_truth = None
-        for a in self.active:
-            team = a.split("-")[0]
-            seqs = [self.team_sequences.get(f"{team}-{p}", 0) for p in (1, 2, 3, 4)]
-            sf = SensorFrame(tick=self.tick, sim_time=t, camera_frame=cam, camera_index=idx, sensors=self.world.sensors(a),
-                             gc_sequence=self.gc_sequence, team_sequences=seqs)
+        active = self.active
+        ts = self.team_sequences
+        team_seqs = {team: [ts.get(f"{team}-{p}", 0) for p in (1, 2, 3, 4)] for team in ("blue", "red")}
+        tick, gc_sequence = self.tick, self.gc_sequence
+        for a, sensors in zip(active, self.world.sensors_of(active)):
+            sf = SensorFrame(tick=tick, sim_time=t, camera_frame=cam, camera_index=idx, sensors=sensors,
+                             gc_sequence=gc_sequence, team_sequences=team_seqs[_team(a)])
             data = pack(sf)
             self._last_frames[a] = data
             self.sensor_pubs[a].put(data)

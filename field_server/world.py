@@ -167,6 +167,11 @@ class FieldWorld:
         self._lying_posture = [0.0] * len(JOINT_NAMES)
         self._joint_forces = [self.settings.joint_force] * len(JOINT_NAMES)
         self._joint_gains = [0.3] * len(JOINT_NAMES)
+        self._head_joints = [0, 1]
+        self._stand_z = STAND_TORSO_HEIGHT / 1000.0 + 0.002
+        self._max_lag = MAX_TARGET_LAG / 1000.0
+        self._half_l = self.geometry.carpet_length / 2000.0 + 1.5
+        self._half_w = self.geometry.carpet_width / 2000.0 + 1.5
         self._build_field()
         self.ball = self._build_ball()
         self.sim_time = 0.0
@@ -293,10 +298,12 @@ class FieldWorld:
         target = r.command if not (r.kick_active or r.fallen or r.penalized) else (0.0, 0.0, 0.0)
         moving = accelerate(r.vel, target, dt)
         n = r.noise
-        z = self.rng.normal(0, 1, 3) if moving else None
+        # one draw of six standard normals: the three of the executed speeds, then the three of the
+        # odometry (the same values as two draws of three, as Python floats)
+        z = self.rng.normal(0, 1, 6).tolist() if moving else None
         ex, ey, eo = executed_speeds(r.vel, n, z)
         if moving:
-            integrate_odometry(r.odometry, r.vel, n, self.rng.normal(0, 1, 3), dt)
+            integrate_odometry(r.odometry, r.vel, n, z[3:], dt)
         pos, _ = p.getBasePositionAndOrientation(r.body)
         yaw = r.yaw + eo * dt
         c, s = math.cos(yaw), math.sin(yaw)
@@ -305,14 +312,13 @@ class FieldWorld:
         # a blocked robot does not wind up: the target stays within a few cm of the torso
         dx, dy = tx - pos[0], ty - pos[1]
         lag = math.hypot(dx, dy)
-        max_lag = MAX_TARGET_LAG / 1000.0
+        max_lag = self._max_lag
         if lag > max_lag:
             tx, ty = pos[0] + dx * max_lag / lag, pos[1] + dy * max_lag / lag
-        half_l = self.geometry.carpet_length / 2000.0 + 1.5
-        half_w = self.geometry.carpet_width / 2000.0 + 1.5
+        half_l, half_w = self._half_l, self._half_w
         r.target[:] = (_clamp(tx, -half_l, half_l), _clamp(ty, -half_w, half_w))
         r.yaw = wrap_angle(yaw)
-        z = STAND_TORSO_HEIGHT / 1000.0 + 0.002
+        z = self._stand_z
         pitch = 0.0
         if r.fallen:
             # lying: torso flat on the carpet; getting up: back to standing over the get-up time
@@ -403,29 +409,45 @@ class FieldWorld:
 
     def sensors(self, key: str) -> SensorReadings:
         """What the robot's own sensors report (no field pose)."""
-        r = self.robots[key]
+        return self.sensors_of([key])[0]
+
+    def sensors_of(self, keys: list[str]) -> list[SensorReadings]:
+        """`sensors(key)` of each robot in `keys`, in that order, with the noise of all of them drawn
+        at once: per robot five normals (IMU, gyro) then one per joint, the values and order of one
+        `sensors` call after the other."""
         p = self.p
-        states = p.getJointStates(r.body, self._joint_ids)
-        _, orn = p.getBasePositionAndOrientation(r.body)
-        roll, pitch, _ = p.getEulerFromQuaternion(orn)
-        _, ang = p.getBaseVelocity(r.body)
-        n = self.rng.normal(0, 1, 5).tolist()  # Python floats: the same values, no numpy scalars to encode
-        return SensorReadings(
-            joint_angles=[s[0] + 0.001 * k for s, k in zip(states, self.rng.normal(0, 1, len(states)).tolist())],
-            imu_roll=roll + 0.002 * n[0],
-            imu_pitch=pitch + 0.002 * n[1],
-            gyro_x=ang[0] + 0.01 * n[2],
-            gyro_y=ang[1] + 0.01 * n[3],
-            gyro_z=ang[2] + 0.01 * n[4],
-            foot_contact_left=not r.fallen,
-            foot_contact_right=not r.fallen,
-            odometry_x=float(r.odometry[0]),
-            odometry_y=float(r.odometry[1]),
-            odometry_theta=float(r.odometry[2]),
-            torso_height=STAND_TORSO_HEIGHT,
-            kick_active=r.kick_active,
-            fallen=r.fallen,
-        )
+        joints = self._joint_ids
+        per_robot = 5 + len(joints)
+        noise = self.rng.normal(0, 1, per_robot * len(keys)).tolist()  # Python floats: no numpy scalars to encode
+        out = []
+        at = 0
+        for key in keys:
+            r = self.robots[key]
+            body = r.body
+            states = p.getJointStates(body, joints)
+            _, orn = p.getBasePositionAndOrientation(body)
+            roll, pitch, _ = p.getEulerFromQuaternion(orn)
+            _, ang = p.getBaseVelocity(body)
+            n = noise[at:at + 5]
+            odometry = r.odometry.tolist()
+            out.append(SensorReadings(
+                joint_angles=[s[0] + 0.001 * k for s, k in zip(states, noise[at + 5:at + per_robot])],
+                imu_roll=roll + 0.002 * n[0],
+                imu_pitch=pitch + 0.002 * n[1],
+                gyro_x=ang[0] + 0.01 * n[2],
+                gyro_y=ang[1] + 0.01 * n[3],
+                gyro_z=ang[2] + 0.01 * n[4],
+                foot_contact_left=not r.fallen,
+                foot_contact_right=not r.fallen,
+                odometry_x=odometry[0],
+                odometry_y=odometry[1],
+                odometry_theta=odometry[2],
+                torso_height=STAND_TORSO_HEIGHT,
+                kick_active=r.kick_active,
+                fallen=r.fallen,
+            ))
+            at += per_robot
+        return out
 
     def referee_observation(self, state: str, defended_goal: dict[str, str]) -> RefereeObservation:
         """What the penalty rules look at on this tick (see field_server.referee)."""
@@ -449,11 +471,14 @@ class FieldWorld:
     def truth(self) -> GroundTruth:
         bx, by, bvx, bvy = self.ball_state()
         robots = []
+        p = self.p
+        head = self._head_joints
         for r in self.robots.values():
-            x, y, th = self.robot_pose(r.key)
+            pos, orn = p.getBasePositionAndOrientation(r.body)
+            head_yaw, head_pitch = p.getJointStates(r.body, head)
             robots.append(RobotState(
-                team=r.team, player=r.player, x=x, y=y, theta=th,
-                head_yaw=self.p.getJointState(r.body, 0)[0], head_pitch=self.p.getJointState(r.body, 1)[0],
+                team=r.team, player=r.player, x=pos[0] * 1000.0, y=pos[1] * 1000.0, theta=p.getEulerFromQuaternion(orn)[2],
+                head_yaw=head_yaw[0], head_pitch=head_pitch[0],
                 fallen=r.fallen, penalized=r.penalized, active=r.active, camera=r.camera,
             ))
         return GroundTruth(sim_time=self.sim_time, ball_x=bx, ball_y=by, ball_vx=bvx, ball_vy=bvy, robots=robots)
