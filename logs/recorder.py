@@ -77,6 +77,8 @@ class Recorder:
         self._writer = foxglove.open_mcap(path, allow_overwrite=True, context=self._context, writer_options=options)
         self._channels: dict[str, foxglove.Channel] = {}
         self._schemas: dict[str, tuple[str, str]] = {}
+        self._routes: dict[str, tuple[str, Callable[..., None]]] = {}
+        """Record name as callers write it -> (topic, the native log function of its channel)."""
         self._last: dict[str, bytes] = {}
         self._lock = threading.Lock()
         self._tap = tap
@@ -118,8 +120,15 @@ class Recorder:
             self._tap(TapMessage(topic, schema, encoding, t, data))
 
     def _log(self, topic: str, channel: foxglove.Channel, data: bytes, sim_time: float) -> None:
-        t = _ns(sim_time)
-        channel.log(data, log_time=t)
+        self._log_to(topic, channel.base.log, data, sim_time)
+
+    def _log_to(self, topic: str, log: Callable[..., None], data: bytes, sim_time: float) -> None:
+        """Log `data` with the channel's native `log` (bytes, log time, sink: what
+        `foxglove.Channel.log` calls for a binary message)."""
+        t = int(round(sim_time * 1e9))
+        if t < 0:
+            t = 0
+        log(data, t, None)
         self.messages += 1
         now = time.monotonic()
         if now - self._last_flush >= self.flush_seconds:
@@ -140,16 +149,20 @@ class Recorder:
         """Write a typed record at simulated time `sim_time` (s); False when skipped (closed, or
         `changes_only` and equal to the last record on this topic)."""
         data = codec.encode(record)
-        topic = self.topic(name)
         with self._lock:
             if self.closed:
                 return False
+            route = self._routes.get(name)
+            if route is None:
+                topic = self.topic(name)
+                cls = type(record)
+                ch = self._channel(topic, codec.full_name(cls), "protobuf", lambda: codec.schema(cls))
+                route = self._routes[name] = (topic, ch.base.log)
+            topic, log = route
             if changes_only and self._last.get(topic) == data:
                 return False
             self._last[topic] = data
-            cls = type(record)
-            ch = self._channel(topic, codec.full_name(cls), "protobuf", lambda: codec.schema(cls))
-            self._log(topic, ch, data, sim_time)
+            self._log_to(topic, log, data, sim_time)
         return True
 
     def write_message(self, name: str, message: Any, sim_time: float) -> None:
