@@ -51,9 +51,29 @@ ROBOT_RADIUS = 0.1
 """m: the drawn robot's body (a cylinder of the NAO's torso width)."""
 
 
+_COLOURS_MADE: dict[tuple[str, float], Color] = {}
+"""Colours made so far (SDK messages are immutable, so one object serves every message)."""
+
+
 def colour(name: str, alpha: float = 1.0) -> Color:
-    r, g, b = COLOURS[name]
-    return Color(r=r, g=g, b=b, a=alpha)
+    made = _COLOURS_MADE.get((name, alpha))
+    if made is None:
+        r, g, b = COLOURS[name]
+        made = _COLOURS_MADE[(name, alpha)] = Color(r=r, g=g, b=b, a=alpha)
+    return made
+
+
+_DURATIONS: dict[float, Duration] = {}
+
+
+def _lifetime(seconds: float) -> Duration | None:
+    """The `Duration` of an entity's lifetime (None for 0: forever), made once per value."""
+    if seconds <= 0:
+        return None
+    made = _DURATIONS.get(seconds)
+    if made is None:
+        made = _DURATIONS[seconds] = Duration.from_secs(seconds)
+    return made
 
 
 def stamp(sim_time: float) -> Timestamp:
@@ -123,11 +143,16 @@ def field_scene(g: FieldGeometry, sim_time: float = 0.0) -> SceneUpdate:
     return SceneUpdate(entities=field_entities(g, sim_time))
 
 
+_ROBOT_HEIGHT = STAND_TORSO_HEIGHT / 1000.0 + 0.15
+"""m: the drawn robot's height."""
+_BODY_SIZE = Vector3(x=2 * ROBOT_RADIUS, y=2 * ROBOT_RADIUS, z=_ROBOT_HEIGHT)
+_NOSE_SIZE = Vector3(x=0.06, y=0.04, z=0.04)
+_LYING_SIZE = Vector3(x=_ROBOT_HEIGHT, y=NAO.torso_width / 1000.0 * 1.6, z=0.1)
+
+
 def robot_body(x: float, y: float, team: str, alpha: float = 1.0, theta: float = 0.0) -> CylinderPrimitive:
     """A standing robot's body as one cylinder."""
-    height = STAND_TORSO_HEIGHT / 1000.0 + 0.15
-    return CylinderPrimitive(pose=pose(x, y, height / 2, theta), size=Vector3(x=2 * ROBOT_RADIUS, y=2 * ROBOT_RADIUS, z=height),
-                             color=colour(team, alpha))
+    return CylinderPrimitive(pose=pose(x, y, _ROBOT_HEIGHT / 2, theta), size=_BODY_SIZE, color=colour(team, alpha))
 
 
 def robot_entity(entity_id: str, sim_time: float, team: str, player: int, x: float, y: float, theta: float,
@@ -135,16 +160,14 @@ def robot_entity(entity_id: str, sim_time: float, team: str, player: int, x: flo
                  lifetime: float = 0.0, spheres: list | None = None, nose: bool = True, text: bool = True) -> SceneEntity:
     """A robot: a team-coloured body with a nose showing its heading; lying flat when fallen,
     grey and labelled when penalized. `nose` and `text` off draw a plain body (smaller messages)."""
-    height = STAND_TORSO_HEIGHT / 1000.0 + 0.15
-    body_colour = colour("penalized" if penalized else team, alpha)
-    width = NAO.torso_width / 1000.0
+    height = _ROBOT_HEIGHT
     if fallen:
-        body = CubePrimitive(pose=pose(x, y, 0.06, theta), size=Vector3(x=height, y=width * 1.6, z=0.1), color=body_colour)
+        body = CubePrimitive(pose=pose(x, y, 0.06, theta), size=_LYING_SIZE, color=colour("penalized" if penalized else team, alpha))
         cubes, cylinders = [body], []
     else:
         cylinders = [robot_body(x, y, "penalized" if penalized else team, alpha, theta)]
         cubes = [CubePrimitive(pose=pose(x + 110 * math.cos(theta), y + 110 * math.sin(theta), height * 0.85, theta),
-                               size=Vector3(x=0.06, y=0.04, z=0.04), color=colour("line", alpha))] if nose else []
+                               size=_NOSE_SIZE, color=colour("line", alpha))] if nose else []
     words = label or f"{team[0].upper()}{player}"
     if penalized:
         words += " penalized"
@@ -153,7 +176,7 @@ def robot_entity(entity_id: str, sim_time: float, team: str, player: int, x: flo
     texts = [TextPrimitive(pose=pose(x, y, height + 0.15), billboard=True, font_size=14.0, scale_invariant=True,
                            color=colour(team, 1.0), text=words)] if text or penalized or fallen else []
     return SceneEntity(timestamp=stamp(sim_time), frame_id=FIELD_FRAME, id=entity_id, cubes=cubes, cylinders=cylinders, texts=texts,
-                       spheres=[x for x in spheres or [] if x is not None], lifetime=Duration.from_secs(lifetime) if lifetime > 0 else None)
+                       spheres=[x for x in spheres or [] if x is not None], lifetime=_lifetime(lifetime))
 
 
 def ball_entity(entity_id: str, sim_time: float, x: float, y: float, radius_mm: float, alpha: float = 1.0,
@@ -162,7 +185,7 @@ def ball_entity(entity_id: str, sim_time: float, x: float, y: float, radius_mm: 
     ball = SpherePrimitive(pose=pose(x, y, radius_mm / 1000.0), size=Vector3(x=d, y=d, z=d), color=colour("ball", alpha))
     return SceneEntity(timestamp=stamp(sim_time), frame_id=FIELD_FRAME, id=entity_id,
                        spheres=[ball] + [x for x in spheres or [] if x is not None],
-                       lifetime=Duration.from_secs(lifetime) if lifetime > 0 else None)
+                       lifetime=_lifetime(lifetime))
 
 
 def ellipse(x: float, y: float, cxx: float, cxy: float, cyy: float, colour_name: str, alpha: float = 0.35,
@@ -213,26 +236,40 @@ OPTICAL = euler(-math.pi / 2, 0.0, -math.pi / 2)
 """Camera body axes (x forward, y left, z up) to the optical axes images use (z forward, x right, y down)."""
 
 
+_NECK = Vector3(x=0.0, y=0.0, z=(STAND_TORSO_HEIGHT + NAO.neck_offset_z) / 1000.0)
+"""The head frame's place on the base frame."""
+_CAMERAS = tuple((cam, Vector3(x=dx / 1000.0, y=0.0, z=dz / 1000.0), quaternion(_mul(euler(0.0, pitch, 0.0), OPTICAL)))
+                 for cam, (dx, dz, pitch) in (("top", (NAO.top_camera_x, NAO.top_camera_z, NAO.top_camera_pitch)),
+                                              ("bottom", (NAO.bottom_camera_x, NAO.bottom_camera_z, NAO.bottom_camera_pitch))))
+"""Each camera's name, place and optical rotation on the head frame (fixed)."""
+_ROBOT_FRAMES: dict[tuple[str, int], tuple[str, str, tuple[str, ...]]] = {}
+
+
+def _robot_frames(team: str, player: int) -> tuple[str, str, tuple[str, ...]]:
+    """A robot's base, head and camera frame ids (`_CAMERAS` order), made once per robot."""
+    made = _ROBOT_FRAMES.get((team, player))
+    if made is None:
+        made = _ROBOT_FRAMES[(team, player)] = (robot_frame(team, player, "base"), robot_frame(team, player, "head"),
+                                                tuple(robot_frame(team, player, f"camera_{cam}") for cam, _, _ in _CAMERAS))
+    return made
+
+
 def truth_transforms(truth, sim_time: float):
     """`foxglove.FrameTransforms`: field -> each robot's base -> head (yaw, pitch) -> both cameras (optical frames)."""
     from foxglove.messages import FrameTransform, FrameTransforms
 
     t = stamp(sim_time)
     out = []
-    neck = (STAND_TORSO_HEIGHT + NAO.neck_offset_z) / 1000.0
     for r in truth.robots:
         if not r.active:
             continue
-        base, head = robot_frame(r.team, r.player, "base"), robot_frame(r.team, r.player, "head")
+        base, head, cameras = _robot_frames(str(r.team), r.player)
         out.append(FrameTransform(timestamp=t, parent_frame_id=FIELD_FRAME, child_frame_id=base,
                                   translation=Vector3(x=r.x / 1000.0, y=r.y / 1000.0, z=0.0), rotation=yaw(r.theta)))
-        out.append(FrameTransform(timestamp=t, parent_frame_id=base, child_frame_id=head, translation=Vector3(x=0.0, y=0.0, z=neck),
+        out.append(FrameTransform(timestamp=t, parent_frame_id=base, child_frame_id=head, translation=_NECK,
                                   rotation=rotation(0.0, r.head_pitch, r.head_yaw)))
-        for cam, (dx, dz, pitch) in (("top", (NAO.top_camera_x, NAO.top_camera_z, NAO.top_camera_pitch)),
-                                     ("bottom", (NAO.bottom_camera_x, NAO.bottom_camera_z, NAO.bottom_camera_pitch))):
-            out.append(FrameTransform(timestamp=t, parent_frame_id=head, child_frame_id=robot_frame(r.team, r.player, f"camera_{cam}"),
-                                      translation=Vector3(x=dx / 1000.0, y=0.0, z=dz / 1000.0),
-                                      rotation=quaternion(_mul(euler(0.0, pitch, 0.0), OPTICAL))))
+        for camera_frame, (_, place, turn) in zip(cameras, _CAMERAS):
+            out.append(FrameTransform(timestamp=t, parent_frame_id=head, child_frame_id=camera_frame, translation=place, rotation=turn))
     return FrameTransforms(transforms=out)
 
 
