@@ -116,11 +116,11 @@ class SimRobot:
     body: int
     constraint: int
     noise: WalkNoise
-    vel: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    vel: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     """Walk speeds being executed (vx mm/s, vy mm/s, omega rad/s), after acceleration limits."""
-    command: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    command: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     joint_targets: list[float] = field(default_factory=stand_posture)
-    odometry: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    odometry: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     kick_active: bool = False
     camera: str = "top"
     """camera streamed, as last commanded"""
@@ -129,7 +129,7 @@ class SimRobot:
     fallen: bool = False
     yaw: float = 0.0
     """Heading the walk is carrying the torso to (rad)."""
-    target: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    target: list[float] = field(default_factory=lambda: [0.0, 0.0])
     """Position the walk is carrying the torso to (m, PyBullet units)."""
     push_load: float = 0.0
     """N*s of accumulated push beyond the balance limit."""
@@ -240,7 +240,7 @@ class FieldWorld:
             p.resetJointState(body, j, q)
         cid = p.createConstraint(body, -1, -1, -1, p.JOINT_FIXED, (0, 0, 0), (0, 0, 0), (x / 1000.0, y / 1000.0, z), childFrameOrientation=orn)
         p.changeConstraint(cid, maxForce=self.settings.base_max_force)
-        robot = SimRobot(team, player, body, cid, noise or WalkNoise(), yaw=theta, target=np.array([x / 1000.0, y / 1000.0]))
+        robot = SimRobot(team, player, body, cid, noise or WalkNoise(), yaw=theta, target=[x / 1000.0, y / 1000.0])
         self.robots[robot.key] = robot
         return robot
 
@@ -256,8 +256,8 @@ class FieldWorld:
 
     def stop_robot(self, key: str) -> None:
         r = self.robots[key]
-        r.command[:] = 0.0
-        r.vel[:] = 0.0
+        r.command[:] = (0.0, 0.0, 0.0)
+        r.vel[:] = (0.0, 0.0, 0.0)
 
     def place_robot(self, key: str, x: float, y: float, theta: float) -> None:
         r = self.robots[key]
@@ -269,7 +269,7 @@ class FieldWorld:
         p.changeConstraint(r.constraint, (x / 1000.0, y / 1000.0, z), jointChildFrameOrientation=orn, maxForce=self.settings.base_max_force)
         r.yaw = theta
         r.target[:] = (x / 1000.0, y / 1000.0)
-        r.vel[:] = 0.0
+        r.vel[:] = (0.0, 0.0, 0.0)
         r.fallen = False  # the referee puts robots down standing
         r.push_load = 0.0
 
@@ -292,17 +292,18 @@ class FieldWorld:
             self.place_ball(*at)
 
     # ---- stepping -------------------------------------------------------------------------
-    def _walk(self, r: SimRobot, dt: float) -> None:
-        """Acceleration limits, noise, and the constraint target for this tick."""
-        p = self.p
+    def _accelerate(self, r: SimRobot, dt: float) -> bool:
+        """The executed walk speeds after this tick's acceleration limits; True when moving."""
         target = r.command if not (r.kick_active or r.fallen or r.penalized) else (0.0, 0.0, 0.0)
-        moving = accelerate(r.vel, target, dt)
+        return accelerate(r.vel, target, dt)
+
+    def _walk(self, r: SimRobot, dt: float, z: list[float] | None) -> None:
+        """Noise (`z`: six standard normals of a moving robot, the executed speeds' then the
+        odometry's; None when it stands), and the constraint target for this tick."""
+        p = self.p
         n = r.noise
-        # one draw of six standard normals: the three of the executed speeds, then the three of the
-        # odometry (the same values as two draws of three, as Python floats)
-        z = self.rng.normal(0, 1, 6).tolist() if moving else None
         ex, ey, eo = executed_speeds(r.vel, n, z)
-        if moving:
+        if z is not None:
             integrate_odometry(r.odometry, r.vel, n, z[3:], dt)
         pos, _ = p.getBasePositionAndOrientation(r.body)
         yaw = r.yaw + eo * dt
@@ -347,7 +348,7 @@ class FieldWorld:
             r.fallen = True
             r.falls += 1
             r.fall_time = 0.0
-            r.vel[:] = 0.0
+            r.vel[:] = (0.0, 0.0, 0.0)
             r.kick_active = False
             # the constraint pulls against the push: the robot falls the way it is pushed
             c, s = math.cos(r.yaw), math.sin(r.yaw)
@@ -358,10 +359,19 @@ class FieldWorld:
         """Advance one 10 ms tick."""
         p, s = self.p, self.settings
         dt = TICK_SECONDS
-        for r in self.robots.values():
-            if not r.active:
-                continue
-            self._walk(r, dt)
+        active = [r for r in self.robots.values() if r.active]
+        moving = [self._accelerate(r, dt) for r in active]
+        # the walk noise of every moving robot in one draw: six normals each, in robot order (the
+        # values of one draw of three for the speeds and one for the odometry, robot after robot)
+        count = sum(moving)
+        noise = self.rng.normal(0, 1, 6 * count).tolist() if count else []
+        at = 0
+        for r, moves in zip(active, moving):
+            if moves:
+                self._walk(r, dt, noise[at:at + 6])
+                at += 6
+            else:
+                self._walk(r, dt, None)
             p.setJointMotorControlArray(
                 r.body, self._joint_ids, p.POSITION_CONTROL,
                 targetPositions=self._lying_posture if r.fallen else r.joint_targets,
@@ -429,7 +439,7 @@ class FieldWorld:
             roll, pitch, _ = p.getEulerFromQuaternion(orn)
             _, ang = p.getBaseVelocity(body)
             n = noise[at:at + 5]
-            odometry = r.odometry.tolist()
+            odometry = r.odometry
             out.append(SensorReadings(
                 joint_angles=[s[0] + 0.001 * k for s, k in zip(states, noise[at + 5:at + per_robot])],
                 imu_roll=roll + 0.002 * n[0],
