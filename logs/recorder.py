@@ -125,9 +125,7 @@ class Recorder:
     def _log_to(self, topic: str, log: Callable[..., None], data: bytes, sim_time: float) -> None:
         """Log `data` with the channel's native `log` (bytes, log time, sink: what
         `foxglove.Channel.log` calls for a binary message)."""
-        t = int(round(sim_time * 1e9))
-        if t < 0:
-            t = 0
+        t = _ns(sim_time)
         log(data, t, None)
         self.messages += 1
         now = time.monotonic()
