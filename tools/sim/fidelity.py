@@ -28,11 +28,11 @@ import os
 import sys
 
 import math
-import statistics
 
 from scipy import stats
 
 from agent.parameters import provider_groups
+from tools.sim.sweep import mean_interval
 
 FIGURES = ("goals_per_10min", "ball_in_blue_half", "falls_per_10min", "penalties_per_10min", "ball_within_500mm_of_centre_line")
 RATES = {"goals_per_10min": "goals", "falls_per_10min": "falls", "penalties_per_10min": "penalties"}
@@ -42,14 +42,13 @@ LEVEL = 0.95
 
 def share_interval(values: list[float], level: float = LEVEL) -> tuple[float, float, float]:
     """Mean of per-game shares and its Student's t interval, within [0, 1]."""
-    n = len(values)
-    if n == 0:
-        return (math.nan, math.nan, math.nan)
-    m = statistics.fmean(values)
-    if n < 2:
-        return (m, math.nan, math.nan)
-    half = stats.t.ppf(0.5 + level / 2, n - 1) * statistics.stdev(values) / math.sqrt(n)
-    return (m, max(0.0, m - half), min(1.0, m + half))
+    m, lo, hi = mean_interval(values, _t(len(values), level))
+    return (m, max(0.0, lo), min(1.0, hi)) if len(values) >= 2 else (m, lo, hi)
+
+
+def _t(n: int, level: float) -> float:
+    """Student's t critical value of a mean of `n` values (nan below 2)."""
+    return float(stats.t.ppf(0.5 + level / 2, n - 1)) if n >= 2 else math.nan
 
 
 def rate_interval(counts: list[int], seconds: list[float], per: float = 600.0, level: float = LEVEL) -> tuple[float, float, float]:
@@ -65,7 +64,8 @@ def rate_interval(counts: list[int], seconds: list[float], per: float = 600.0, l
     rate, lo, hi = total * k, lo * k, hi * k
     rates = [c / s * per for c, s in zip(counts, seconds) if s > 0.0]
     if len(rates) >= 2:
-        half = stats.t.ppf(0.5 + level / 2, len(rates) - 1) * statistics.stdev(rates) / math.sqrt(len(rates))
+        _, t_lo, t_hi = mean_interval(rates, _t(len(rates), level))
+        half = 0.5 * (t_hi - t_lo)  # around the pooled rate, not the mean of the per-game rates
         lo, hi = min(lo, max(0.0, rate - half)), max(hi, rate + half)
     return (rate, lo, hi)
 
