@@ -60,3 +60,30 @@ def test_bad_sweeps_get_one_line():
         p = subprocess.run([sys.executable, "-m", "tools.cli", "sweep", "--half-seconds", "1", "--quiet", *argv],
                            capture_output=True, text=True, timeout=120)
         assert p.returncode != 0 and "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1, (argv, p.stderr)
+
+
+def test_a_stopped_sweep_resumes_from_its_games_log(tmp_path):
+    log = tmp_path / "games.jsonl"
+    first = run([*SMALL, "--games", "1", "--workers", "2", "--games-log", str(log)])
+    lines = log.read_text().splitlines()
+    assert first["games_played"] == 2 and len(lines) == 2 and {json.loads(x)["seed"] for x in lines} == {1}
+    log.write_text(lines[0] + "\n" + lines[1][: len(lines[1]) // 2])  # stopped while writing the second game
+    run([*SMALL, "--workers", "2", "--games-log", str(log), "--resume", "--out", str(tmp_path / "resumed.json")])
+    run([*SMALL, "--workers", "1", "--out", str(tmp_path / "fresh.json")])
+    resumed, fresh = (json.loads((tmp_path / f"{n}.json").read_text()) for n in ("resumed", "fresh"))
+    assert (resumed["games_from_log"], resumed["games_played"]) == (1, 3)
+    assert resumed["table"] == fresh["table"]
+    assert [g["ball_trajectory_sha256"] for g in resumed["games"]] == [g["ball_trajectory_sha256"] for g in fresh["games"]]
+    assert len(log.read_text().splitlines()) == 4
+    again = run([*SMALL, "--workers", "1", "--games-log", str(log), "--resume"])
+    assert again["games_played"] == 0 and again["table"] == fresh["table"]
+
+
+def test_a_games_log_is_not_overwritten_or_misread(tmp_path):
+    log = tmp_path / "games.jsonl"
+    log.write_text('{"job": "x", "score": {"blue": 1, "red": 0}}\nnot a record\n{"job": "y", "score": {"blue": 0, "red": 0}}\n')
+    for extra, words in ((["--games-log", str(log)], "--resume"), (["--games-log", str(log), "--resume"], "line 2"),
+                         (["--resume"], "--games-log")):
+        p = subprocess.run([sys.executable, "-m", "tools.cli", "sweep", *SMALL, *extra], capture_output=True, text=True, timeout=120)
+        assert p.returncode == 2 and words in p.stderr and "Traceback" not in p.stderr, (extra, p.stderr)
+    assert log.read_text().count("\n") == 3

@@ -3,6 +3,7 @@
     spl sweep --games 50 --param blue:LightMotion.strike_delay=1.44,0.9 [--param red:...]
               [--blue-config DIR] [--red-config DIR] [--workers W] [--engine local|dask --address ADDR]
               [--seed BASE] [--half-seconds S] [--halves N] [--json] [--csv FILE] [--out FILE]
+              [--games-log FILE [--resume]]
 
 Every `--param` with several comma-separated values is an axis; the settings are their grid. Each
 setting plays `--games` games; game i uses seed BASE+i in every setting (the same draws for every
@@ -13,12 +14,20 @@ gives blue's wins, draws and losses with 95 % Wilson score intervals, the mean g
 Engines: a local process pool (default), or a Dask distributed cluster (`--engine dask`, at
 `--address tcp://HOST:PORT`, or a local cluster of `--workers` processes when no address is given).
 The same function plays a game on either.
+
+Long sweeps: `--games-log FILE` appends every game to FILE (JSON lines) the moment it ends, so a
+stopped sweep (Ctrl-C, a killed session, a lost worker) keeps what it played; `--resume` reads the
+log back and plays only the games it lacks. A game in the log counts when its job (seed, setting,
+parameters, behaviours, world model, radio, times) is one of this sweep's, by a hash of the job, so
+`--games 100` can later be raised to `--games 200` and only the new games are played.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
+import hashlib
 import io
 import itertools
 import json
@@ -113,9 +122,69 @@ def play_job(job: dict) -> dict:
     s = play(GameSettings(seed=job["seed"], half_seconds=job["half_seconds"], halves=job["halves"], ready_seconds=job["ready_seconds"],
                           world_model=job["world_model"],
                           team_policy=job["team_policy"], radio=job["radio"], blue=teams["blue"], red=teams["red"]))
-    return {"setting": job["setting"], "game": job["game"], "seed": job["seed"], "score": s["score"], "falls": s["falls"],
+    return {"setting": job["setting"], "game": job["game"], "seed": job["seed"], "job": job_key(job), "score": s["score"], "falls": s["falls"],
             "penalties": s["penalties"], "sim_seconds": s["sim_seconds"], "wall_seconds": s["wall_seconds"],
             "ball_trajectory_sha256": s["ball_trajectory_sha256"]}
+
+
+def job_key(job: dict) -> str:
+    """What makes a game: every field of its job but its place in this sweep's table (hex digest)."""
+    what = {k: v for k, v in job.items() if k not in ("setting", "game")}
+    text = json.dumps(what, sort_keys=True, separators=(",", ":"), default=_plain)
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _plain(value):
+    """A job's dataclass fields (the radio's settings) as JSON for its hash."""
+    if dataclasses.is_dataclass(value):
+        return {"type": type(value).__name__, **dataclasses.asdict(value)}
+    raise TypeError(f"a sweep job holds {type(value).__name__}, which has no JSON form")
+
+
+class GamesLog:
+    """The games of a sweep as JSON lines, one appended and flushed to disk as each game ends."""
+
+    def __init__(self, path: str, resume: bool):
+        self.path = path
+        self.played: dict[str, dict] = {}
+        self.dropped_tail = False
+        if os.path.exists(path) and os.path.getsize(path) > 0:
+            if not resume:
+                raise ValueError(f"games log {path} exists: --resume to continue it, or choose another file")
+            self._read()
+        self._fh = open(path, "a", encoding="utf-8")
+
+    def _read(self) -> None:
+        with open(self.path, encoding="utf-8") as fh:
+            lines = fh.read().split("\n")
+        last = len(lines) - 1
+        while last >= 0 and not lines[last].strip():
+            last -= 1
+        for i, line in enumerate(lines[:last + 1], 1):
+            if not line.strip():
+                continue
+            try:
+                game = json.loads(line)
+                key, score = game["job"], game["score"]
+                if not (isinstance(key, str) and isinstance(score, dict)):
+                    raise ValueError("job or score of the wrong type")
+            except (ValueError, KeyError, TypeError) as exc:
+                if i == last + 1:  # the last line cut short by a stopped sweep: that game is played again
+                    self.dropped_tail = True
+                    continue
+                raise ValueError(f"games log {self.path} line {i} is not a game record ({exc})") from None
+            self.played[key] = game
+        if self.dropped_tail:  # end the file at the last whole record so appended games start on a line of their own
+            with open(self.path, "w", encoding="utf-8") as fh:
+                fh.writelines(json.dumps(g) + "\n" for g in self.played.values())
+
+    def append(self, game: dict) -> None:
+        self._fh.write(json.dumps(game) + "\n")
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def close(self) -> None:
+        self._fh.close()
 
 
 def build_jobs(args: argparse.Namespace) -> tuple[list[dict], list[dict]]:
@@ -145,23 +214,34 @@ def _progress(total: int, quiet: bool):
                     console=Console(file=sys.stderr), disable=quiet, transient=False)
 
 
-def run_local(jobs: list[dict], workers: int, quiet: bool = False) -> list[dict]:
+def run_local(jobs: list[dict], workers: int, quiet: bool = False, done=None) -> list[dict]:
+    """Play the jobs on a local process pool; `done(result)` is called as each game ends."""
     results = []
+    done = done or (lambda r: None)
     with _progress(len(jobs), quiet) as bar:
         task = bar.add_task("games", total=len(jobs))
         if workers <= 1:
             for job in jobs:
                 results.append(play_job(job))
+                done(results[-1])
                 bar.advance(task)
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                for fut in as_completed([pool.submit(play_job, j) for j in jobs]):
-                    results.append(fut.result())
-                    bar.advance(task)
+                futures = [pool.submit(play_job, j) for j in jobs]
+                try:
+                    for fut in as_completed(futures):
+                        results.append(fut.result())
+                        done(results[-1])
+                        bar.advance(task)
+                except BaseException:
+                    for fut in futures:
+                        fut.cancel()
+                    raise
     return results
 
 
-def run_dask(jobs: list[dict], workers: int, address: str | None, quiet: bool = False) -> list[dict]:
+def run_dask(jobs: list[dict], workers: int, address: str | None, quiet: bool = False, done=None) -> list[dict]:
+    """Play the jobs on a Dask cluster (at `address`, or a local one); `done(result)` as each game ends."""
     import logging
 
     from distributed import Client, LocalCluster, as_completed as dask_completed
@@ -175,12 +255,14 @@ def run_dask(jobs: list[dict], workers: int, address: str | None, quiet: bool = 
                                host="127.0.0.1")
         client = Client(cluster)
     results = []
+    done = done or (lambda r: None)
     try:
         with _progress(len(jobs), quiet) as bar:
             task = bar.add_task("games", total=len(jobs))
             futures = client.map(play_job, jobs, pure=False)
             for fut in dask_completed(futures):
                 results.append(fut.result())
+                done(results[-1])
                 bar.advance(task)
     finally:
         client.close()
@@ -261,20 +343,36 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.add_argument("--csv", default=None, metavar="FILE", help="write the table as CSV")
     p.add_argument("--out", default=None, metavar="FILE", help="write the whole result (table and every game) as JSON")
+    p.add_argument("--games-log", default=None, metavar="FILE",
+                   help="append every game to FILE (JSON lines) as it ends, so a stopped sweep keeps what it played")
+    p.add_argument("--resume", action="store_true", help="continue the --games-log FILE: play only the games it lacks")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
 
-def sweep(args: argparse.Namespace) -> dict:
+def sweep(args: argparse.Namespace, log: GamesLog | None = None) -> dict:
+    """Play the sweep's games (those the games log lacks) and tabulate all of them."""
     grid, jobs = build_jobs(args)
+    earlier = []
+    if log is not None:
+        todo = []
+        for job in jobs:
+            game = log.played.get(job_key(job))
+            if game is None:
+                todo.append(job)
+            else:  # its place in this sweep's table (the log may come from a sweep of other --games or grid)
+                earlier.append({**game, "setting": job["setting"], "game": job["game"]})
+        jobs = todo
+    done = log.append if log is not None else None
     t0 = time.monotonic()
     if args.engine == "dask":
-        results = run_dask(jobs, args.workers, args.address, args.quiet)
+        results = run_dask(jobs, args.workers, args.address, args.quiet, done) if jobs else []
     else:
-        results = run_local(jobs, args.workers, args.quiet)
-    results.sort(key=lambda r: (r["setting"], r["game"]))
+        results = run_local(jobs, args.workers, args.quiet, done) if jobs else []
+    results = sorted(earlier + results, key=lambda r: (r["setting"], r["game"]))
     return {"engine": args.engine, "workers": args.workers, "games_per_setting": args.games, "seed_base": args.seed,
             "half_seconds": args.half_seconds, "halves": args.halves, "world_model": args.world_model,
+            "games_played": len(jobs), "games_from_log": len(earlier),
             "wall_seconds": round(time.monotonic() - t0, 2), "table": table(grid, results), "games": results}
 
 
@@ -288,6 +386,8 @@ def command(argv: list[str]) -> int:
         return fail("spl sweep", f"ready time must be >= 0, got {args.ready_seconds}")
     if args.address and args.engine != "dask":
         return fail("spl sweep", "--address needs --engine dask")
+    if args.resume and not args.games_log:
+        return fail("spl sweep", "--resume needs --games-log FILE")
     try:
         grid, jobs = build_jobs(args)
         # check the configuration once before sending games out
@@ -303,9 +403,22 @@ def command(argv: list[str]) -> int:
     except (ValueError, OSError) as exc:
         return fail("spl sweep", str(exc))
     try:
-        result = sweep(args)
+        log = GamesLog(args.games_log, args.resume) if args.games_log else None
+    except (ValueError, OSError) as exc:
+        return fail("spl sweep", str(exc))
+    if log is not None and log.dropped_tail:
+        print(f"spl sweep: the last line of {args.games_log} was cut short; that game is played again", file=sys.stderr)
+    try:
+        result = sweep(args, log)
+    except KeyboardInterrupt:
+        if log is None:
+            return fail("spl sweep", "stopped; nothing kept (--games-log FILE keeps each game as it ends)", code=130)
+        return fail("spl sweep", f"stopped; the games played so far are in {args.games_log} (--resume to continue)", code=130)
     except OSError as exc:
         return fail("spl sweep", f"cannot reach the engine: {exc}", code=1)
+    finally:
+        if log is not None:
+            log.close()
     if args.csv:
         with open(args.csv, "w") as fh:
             fh.write(to_csv(result["table"]))
