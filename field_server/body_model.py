@@ -196,3 +196,57 @@ class BalanceRule:
     def down_seconds(self) -> float:
         """s from the fall until the robot stands again."""
         return self.lying_seconds + self.getup_seconds
+
+
+class PushHistory:
+    """Who pressed on a robot while its balance load built up: partner key -> N*s of the load.
+
+    Both worlds feed it each tick the robot's push exceeds the balance limit, with the robots it is
+    in contact with and their shares of the contact; it empties when the load has faded to zero.
+    At a fall, `cause` is the partner that contributed most ("" when no robot did: a post, the
+    field's edge). `FALL_CAUSES` classifies it against the fallen robot's team."""
+
+    __slots__ = ("by",)
+
+    def __init__(self) -> None:
+        self.by: dict[str, float] = {}
+
+    def add(self, partners: Sequence[tuple[str, float]], excess: float) -> None:
+        """`excess` N*s of load this tick, shared among `partners` ((key, weight), weights > 0)."""
+        total = sum(w for _, w in partners)
+        if total <= 0.0:
+            return
+        by = self.by
+        for key, w in partners:
+            by[key] = by.get(key, 0.0) + excess * w / total
+
+    def cause(self) -> str:
+        return max(self.by, key=self.by.__getitem__) if self.by else ""
+
+    def clear(self) -> None:
+        if self.by:
+            self.by.clear()
+
+
+FALL_CAUSES = ("teammate", "opponent", "none")
+"""What made robots fall: pressed mostly by a teammate, by an opponent, or by no robot."""
+
+
+def fall_cause(key: str, cause: str) -> str:
+    """The kind of a fall of robot `key` ("team-player") pressed mostly by `cause` (a key or "")."""
+    if not cause:
+        return "none"
+    return "teammate" if cause.split("-")[0] == key.split("-")[0] else "opponent"
+
+
+def count_fall_causes(falls: Sequence[tuple[str, str]]) -> dict[str, int]:
+    """(fallen key, cause key) pairs counted by kind."""
+    out = dict.fromkeys(FALL_CAUSES, 0)
+    for key, cause in falls:
+        out[fall_cause(key, cause)] += 1
+    return out
+
+
+def fall_event_records(events: Sequence[tuple[float, str, str]]) -> list[dict]:
+    """A world's `fall_events` for a summary: time (s), the fallen robot, who pressed on it most, the kind."""
+    return [{"time": t, "robot": key, "pressed_by": cause, "cause": fall_cause(key, cause)} for t, key, cause in events]

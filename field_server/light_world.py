@@ -39,6 +39,7 @@ from field_server.body_model import (
     MAX_TARGET_LAG,
     TICK_SECONDS,
     BalanceRule,
+    PushHistory,
     WalkNoise,
     accelerate,
     ball_rolling_deceleration,
@@ -154,6 +155,10 @@ class LightRobot:
     push_load: float = 0.0
     fall_time: float = 0.0
     falls: int = 0
+    pushed: PushHistory = field(default_factory=PushHistory, repr=False, compare=False)
+    """Robots pressing on this one while its balance load builds up (the cause of a fall)."""
+    touching: list = field(default_factory=list, repr=False, compare=False)
+    """(key, 1.0) of the robots in contact that pass a push on this tick."""
     moved: tuple[float, float] = (0.0, 0.0)
     """mm/s: how fast the robot actually moved in the last step (field frame), collisions included."""
     key: str = field(init=False, repr=False, compare=False)
@@ -185,6 +190,8 @@ class LightWorld:
         self.contacts: list[tuple[str, str]] = []
         """Pairs of robots in contact in the last step (keys)."""
         self.kicks = 0
+        self.fall_events: list[tuple[float, str, str]] = []
+        """(s, fallen robot's key, key of the robot that pressed on it most or "") per fall."""
         self._normals = np.empty(0)
         self._next_normal = 0
 
@@ -228,6 +235,7 @@ class LightWorld:
         r.vel[:] = (0.0, 0.0, 0.0)
         r.fallen = False  # the referee puts robots down standing
         r.push_load = 0.0
+        r.pushed.clear()
         r.lag = 0.0
 
     def remove_robot_from_field(self, key: str) -> None:
@@ -329,6 +337,8 @@ class LightWorld:
         d2 = 2.0 * st.robot_radius + 1.0
         for r in robots:
             r.push = BASE_MAX_FORCE * min(1.0, r.lag / st.push_saturation_lag) if r.lag > 0.0 else 0.0
+            if r.touching:
+                r.touching = []
         n = len(robots)
         for i in range(n):
             a = robots[i]
@@ -340,6 +350,8 @@ class LightWorld:
                 if dx * dx + dy * dy <= d2 * d2:
                     f = max(a.push, b.push)
                     a.push = b.push = f
+                    a.touching.append((b.key, 1.0))
+                    b.touching.append((a.key, 1.0))
 
     def _balance(self, robots: list[LightRobot], dt: float) -> None:
         rule = self.settings.balance
@@ -348,8 +360,14 @@ class LightWorld:
         for r in robots:
             if r.fallen or (idle and r.push == 0.0 and r.push_load == 0.0):
                 continue
+            if r.push > rule.force:
+                r.pushed.add(r.touching, (r.push - rule.force) * dt)
             r.push_load, falls = rule.accumulate(r.push_load, r.push, dt)
+            if r.push_load == 0.0:
+                r.pushed.clear()
             if falls:
+                self.fall_events.append((round(self.sim_time + dt, 3), r.key, r.pushed.cause()))
+                r.pushed.clear()
                 r.fallen = True
                 r.falls += 1
                 r.fall_time = 0.0

@@ -24,7 +24,7 @@ from spl.messages import GameState
 from spl.udp import drain, receiver
 from field_server.officiating import Officials
 from field_server.referee import RefereeParams
-from field_server.body_model import camera_due
+from field_server.body_model import camera_due, fall_event_records
 from field_server.world import TICK_SECONDS, FieldWorld, WalkNoise
 from field_server.log_view import FieldLog
 from spl.cliutil import InjectedFault
@@ -641,7 +641,8 @@ class FieldServer:
             "ticks": self.tick, "sim_seconds": round(self.world.sim_time, 3), "wall_seconds": round(wall, 3),
             "goals": self.officials.goals, "ball_trajectory_sha256": self.ball_hash.hexdigest(),
             "frames_sent": self.frames_sent, "frames_answered": self.frames_answered, "frames_resent": self.frames_resent,
-            "falls": {k: r.falls for k, r in self.world.robots.items()}, "lost_agents": self.lost, "readmitted_agents": self.readmitted, "game_over": self.game_over,
+            "falls": {k: r.falls for k, r in self.world.robots.items()},
+            "fall_events": fall_event_records(self.world.fall_events), "lost_agents": self.lost, "readmitted_agents": self.readmitted, "game_over": self.game_over,
             "penalties": {k: dict(sorted(v.items())) for k, v in self.officials.penalty_counts.items()}, "penalty_calls": self.officials.penalty_calls,
             "score": {t.team: t.score for t in self.game.teams}, "team_messages": dict(self.team_sent),
             "external_gc_packets": self.packet_filter.summary() if self.external is not None else None,

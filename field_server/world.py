@@ -60,6 +60,7 @@ from field_server.body_model import (  # noqa: F401 - TICK_SECONDS and WalkNoise
     MAX_TARGET_LAG,
     TICK_SECONDS,
     BalanceRule,
+    PushHistory,
     WalkNoise,
     accelerate,
     clamp as _clamp,
@@ -140,6 +141,8 @@ class SimRobot:
     falls: int = 0
     push_force: float = 0.0
     """N: horizontal force the torso constraint applied on the last step (the walk's load)."""
+    pushed: PushHistory = field(default_factory=PushHistory, repr=False, compare=False)
+    """Robots pressing on this one while its balance load builds up (the cause of a fall)."""
 
     @property
     def key(self) -> str:
@@ -176,6 +179,8 @@ class FieldWorld:
         self.ball = self._build_ball()
         self.sim_time = 0.0
         self.ball_frozen_at: tuple[float, float] | None = None
+        self.fall_events: list[tuple[float, str, str]] = []
+        """(s, fallen robot's key, key of the robot that pressed on it most or "") per fall."""
 
     # ---- construction -------------------------------------------------------------------
     def _static_box(self, half: tuple[float, float, float], pos: tuple[float, float, float], rgba) -> int:
@@ -272,6 +277,7 @@ class FieldWorld:
         r.vel[:] = (0.0, 0.0, 0.0)
         r.fallen = False  # the referee puts robots down standing
         r.push_load = 0.0
+        r.pushed.clear()
 
     def remove_robot_from_field(self, key: str) -> None:
         """Move a robot off the carpet (a penalized or crashed robot), out of play."""
@@ -343,8 +349,14 @@ class FieldWorld:
         fx, fy = self.p.getConstraintState(r.constraint)[:2]
         force = math.hypot(fx, fy)
         r.push_force = force
+        if force > rule.force:
+            r.pushed.add(self._robots_touching(r), (force - rule.force) * dt)
         r.push_load, falls = rule.accumulate(r.push_load, force, dt)
+        if r.push_load == 0.0:
+            r.pushed.clear()
         if falls:
+            self.fall_events.append((round(self.sim_time + dt, 3), r.key, r.pushed.cause()))
+            r.pushed.clear()
             r.fallen = True
             r.falls += 1
             r.fall_time = 0.0
@@ -354,6 +366,16 @@ class FieldWorld:
             c, s = math.cos(r.yaw), math.sin(r.yaw)
             along = -(c * fx + s * fy)
             r.fall_pitch = math.pi / 2 if along >= 0 else -math.pi / 2
+
+    def _robots_touching(self, r: SimRobot) -> list[tuple[str, float]]:
+        """Robots on the field in contact with `r` now and their normal forces (N), summed over contact points."""
+        keys = {o.body: o.key for o in self.robots.values() if o.active and o is not r}
+        out: dict[str, float] = {}
+        for c in self.p.getContactPoints(bodyA=r.body):
+            other = keys.get(c[2])
+            if other is not None:
+                out[other] = out.get(other, 0.0) + max(c[9], 1e-3)
+        return list(out.items())
 
     def step(self) -> None:
         """Advance one 10 ms tick."""

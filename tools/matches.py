@@ -337,6 +337,16 @@ class SummaryFields:
     def ball_trajectory_sha256(self) -> str:
         return str(self.summary.get("ball_trajectory_sha256", ""))
 
+    @property
+    def falls_by_cause(self) -> dict[str, int]:
+        """Falls by what pressed on the robot most: "teammate", "opponent", "none" (no robot)."""
+        return {k: int(v) for k, v in self.summary.get("falls_by_cause", {}).items()}
+
+    @property
+    def fall_events(self) -> list[dict]:
+        """Every fall: time (s), robot, pressed_by (the robot that pressed on it most, "" none), cause."""
+        return list(self.summary.get("fall_events", []))
+
 
 @dataclass
 class MatchResult(SummaryFields):

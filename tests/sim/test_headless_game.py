@@ -13,7 +13,7 @@ from tools.sim.game import GameSettings, HeadlessGame, play
 
 SHORT = dict(half_seconds=20.0, halves=1, ready_seconds=2.0)
 MATCH_KEYS = {"match_id", "seed", "mode", "perception", "world_model", "motion", "team_policy", "score", "goals", "sim_seconds",
-              "wall_seconds", "real_time_factor", "logs", "ball_trajectory_sha256", "agents", "game_over"}
+              "wall_seconds", "real_time_factor", "logs", "ball_trajectory_sha256", "agents", "game_over", "falls_by_cause", "fall_events"}
 
 
 def test_same_seed_same_game_other_seed_other_game():
@@ -43,6 +43,21 @@ def test_the_summary_has_the_match_keys_and_the_game_statistics():
         assert a["frames"] == pytest.approx(30 * s["sim_seconds"], abs=2)  # cognition at 30 Hz
         assert a["teamcomm"]["sent"] == pytest.approx(5 * s["sim_seconds"], abs=2)  # 5 Hz rate policy
         assert a["teamcomm"]["delivered"] == pytest.approx(3 * a["teamcomm"]["sent"], rel=0.05)
+
+
+def test_falls_are_put_down_to_who_pressed():
+    from tools.sim.game import default_config
+    from tools.sim.params import agent_config
+
+    # the baseline's defenders have fixed field sides and meet head-on (a known defect of `basic`)
+    basic = agent_config(default_config(), {"team_config": None, "params": []}, "basic")
+    s = play(GameSettings(seed=1, half_seconds=120.0, halves=1, ready_seconds=5.0, blue=basic, red=basic))
+    assert s["falls"] == len(s["fall_events"]) == sum(s["falls_by_cause"].values()) > 0
+    assert s["falls_by_cause"]["teammate"] > 0
+    for e in s["fall_events"]:
+        same_team = e["pressed_by"].split("-")[0] == e["robot"].split("-")[0]
+        assert e["cause"] == ("none" if not e["pressed_by"] else "teammate" if same_team else "opponent")
+    assert [e["time"] for e in s["fall_events"]] == sorted(e["time"] for e in s["fall_events"])
 
 
 def test_memory_is_filled_as_in_a_match():

@@ -99,6 +99,24 @@ def test_a_robot_walking_into_another_is_blocked_and_both_fall_after_a_sustained
     rule = w.settings.balance
     contact = 0.5 + (600.0 - 2 * w.settings.robot_radius - 50.0) / 200.0
     assert falls_at == pytest.approx(contact + rule.load / (250.0 - rule.force), abs=0.1)
+    assert sorted((e[1], e[2]) for e in w.fall_events) == [("blue-1", "red-1"), ("red-1", "blue-1")]
+
+
+def test_a_fall_is_put_down_to_the_robot_that_pressed_most():
+    from field_server.body_model import count_fall_causes
+
+    w = LightWorld(np.random.default_rng(0))
+    w.add_robot("blue", 1, -300.0, 0.0, 0.0, WalkNoise(**QUIET))
+    w.add_robot("blue", 2, 300.0, 0.0, math.pi, WalkNoise(**QUIET))
+    w.add_robot("red", 3, 2000.0, 0.0, 0.0, WalkNoise(**QUIET))  # far away: never pressed on anyone
+    for _ in range(400):
+        w.set_command("blue-1", 200.0, 0.0, 0.0, None, False)
+        w.set_command("blue-2", 200.0, 0.0, 0.0, None, False)
+        w.set_command("red-3", 0.0, 0.0, 0.0, None, False)
+        w.step()
+    assert sorted((e[1], e[2]) for e in w.fall_events) == [("blue-1", "blue-2"), ("blue-2", "blue-1")]
+    assert count_fall_causes([(e[1], e[2]) for e in w.fall_events]) == {"teammate": 2, "opponent": 0, "none": 0}
+    assert count_fall_causes([("red-1", "blue-4"), ("red-2", "")]) == {"teammate": 0, "opponent": 1, "none": 1}
 
 
 def test_a_robot_walking_alone_or_beside_another_does_not_fall():

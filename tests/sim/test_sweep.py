@@ -37,9 +37,10 @@ def test_axes_make_a_grid_and_single_values_stay_fixed():
 
 
 def test_the_table_counts_wins_draws_and_losses():
-    results = [{"setting": 0, "game": i, "score": s, "falls": 0, "penalties": 0} for i, s in
+    results = [{"setting": 0, "game": i, "score": s, "falls": 0, "penalties": 0, "falls_by_cause": {"teammate": i}} for i, s in
                enumerate([{"blue": 2, "red": 0}, {"blue": 0, "red": 0}, {"blue": 0, "red": 1}, {"blue": 1, "red": 0}])]
     row = sw.table([{}], results)[0]
+    assert row["teammate_falls_per_game"] == pytest.approx(1.5)
     assert (row["wins"], row["draws"], row["losses"]) == (2, 1, 1)
     assert row["goal_difference"] == pytest.approx(0.5) and row["goals_per_game"] == pytest.approx(1.0)
 

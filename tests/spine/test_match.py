@@ -41,6 +41,9 @@ def test_all_ten_processes_ran_and_logged_the_whole_match(matches):
     # two halves of 20 s plus initial/ready/set phases and the half-time break
     assert s["sim_seconds"] > 2 * (20 + 5 + 3)
     ticks = round(s["sim_seconds"] / 0.01)
+    # every fall is counted once by what pressed on the robot, and named by robot
+    assert sum(s["falls_by_cause"].values()) == sum(a["falls"] for a in s["agents"].values()) == len(s["fall_events"])
+    assert all(e["robot"] in s["agents"] and e["cause"] in s["falls_by_cause"] for e in s["fall_events"])
     for name, agent in s["agents"].items():
         assert not agent["crashed"], name
         assert agent["frames"] == ticks, name

@@ -100,6 +100,9 @@ def test_a_robot_pushed_hard_falls_lies_and_gets_up(world):
     assert fell_at is not None, "two robots walking into each other for 6 s: nobody fell"
     name = next(n for n in ("blue-1", "red-1") if world.robots[n].fallen)
     other = "red-1" if name == "blue-1" else "blue-1"
+    # the fall is put down to the robot that pressed on it: an opponent
+    assert [(e[1], e[2]) for e in world.fall_events] == [(n, "red-1" if n == "blue-1" else "blue-1")
+                                                        for n in ("blue-1", "red-1") if world.robots[n].fallen]
     world.place_robot(other, 2000.0, 1500.0, 0.0)  # the pusher is taken away
     for _ in range(60):
         world.step()

@@ -34,7 +34,7 @@ from agent.parameters import parse_param_spec, provider_groups
 from agent.interfaces.headless import HeadlessInterface
 from agent.memory.blocks import RobotIdentity
 from agent.runtime import AgentRuntime
-from field_server.body_model import TICK_SECONDS, WalkNoise, camera_due
+from field_server.body_model import TICK_SECONDS, WalkNoise, camera_due, count_fall_causes, fall_event_records
 from field_server.light_world import KickOutcome, LightRobot, LightSettings, LightWorld
 from field_server.officiating import Officials
 from field_server.referee import RefereeParams
@@ -334,6 +334,8 @@ class HeadlessGame:
             "cpu_real_time_factor": round(sim / self.cpu_seconds, 2) if self.cpu_seconds > 0 else 0.0,
             "ball_trajectory_sha256": self.ball_hash.hexdigest(), "agents": agents, "game_over": bool(self.gc.game_over),
             "falls": sum(a["falls"] for a in agents.values()),
+            "fall_events": fall_event_records(self.world.fall_events),
+            "falls_by_cause": count_fall_causes([(key, cause) for _, key, cause in self.world.fall_events]),
             "penalties": sum(sum(a["penalties"].values()) for a in agents.values()),
             "playing_seconds": round(playing, 2),
             "possession": {k: round(v / playing, 4) if playing > 0 else 0.0 for k, v in self.possession.items()},

@@ -123,7 +123,7 @@ def play_job(job: dict) -> dict:
                           world_model=job["world_model"],
                           team_policy=job["team_policy"], radio=job["radio"], blue=teams["blue"], red=teams["red"]))
     return {"setting": job["setting"], "game": job["game"], "seed": job["seed"], "job": job_key(job), "score": s["score"], "falls": s["falls"],
-            "penalties": s["penalties"], "sim_seconds": s["sim_seconds"], "wall_seconds": s["wall_seconds"],
+            "penalties": s["penalties"], "falls_by_cause": s["falls_by_cause"], "sim_seconds": s["sim_seconds"], "wall_seconds": s["wall_seconds"],
             "ball_trajectory_sha256": s["ball_trajectory_sha256"]}
 
 
@@ -289,7 +289,10 @@ def table(grid: list[dict], results: list[dict]) -> list[dict]:
                "goal_difference": round(m, 4), "goal_difference_ci95": [round(lo, 4), round(hi, 4)],
                "goals_per_game": round(statistics.fmean(goals), 4) if goals else 0.0,
                "falls_per_game": round(statistics.fmean(r["falls"] for r in games), 3) if games else 0.0,
-               "penalties_per_game": round(statistics.fmean(r["penalties"] for r in games), 3) if games else 0.0}
+               "penalties_per_game": round(statistics.fmean(r["penalties"] for r in games), 3) if games else 0.0,
+               # falls of robots pressed mostly by a teammate (games logged before falls had causes are left out)
+               "teammate_falls_per_game": round(statistics.fmean(pushed), 3) if (pushed := [
+                   r["falls_by_cause"]["teammate"] for r in games if "falls_by_cause" in r]) else None}
         rows.append(row)
     return rows
 
