@@ -107,8 +107,11 @@ def match_figures(run_dir: str) -> dict:
             dt = t - prev_t
             bx = tf.truth.ball_x
             playing += dt
-            if bx * attack_sign(game, "blue") < 0:
+            into_red = bx * attack_sign(game, "blue")
+            if into_red < 0:
                 blue_time += dt
+            elif into_red == 0:  # on the centre line (the kick-off spot): half to each, as headless games count it
+                blue_time += 0.5 * dt
             if abs(bx) < 500.0:
                 centre += dt
         prev_t = t

@@ -256,13 +256,18 @@ class HeadlessGame:
         self.playing_seconds += dt
         team = self.officials.referee.last_touch_team
         self.possession[team if team in ("blue", "red") else "none"] += dt
-        bx = self.world.ball[0]
-        # the half the ball is in, named after the team that defends it
-        blue_sign = attack_sign(game, "blue")
-        side = "blue" if bx * blue_sign < 0 else "red"
+        into_red = self.world.ball[0] * attack_sign(game, "blue")
+        # the half the ball is in, named after the team that defends it; on the centre line (the
+        # kick-off spot) half to each
         half = f"half_{self.gc.half}"
         per = self.ball_time.setdefault(half, {"blue_half": 0.0, "red_half": 0.0})
-        per[f"{side}_half"] += dt
+        if into_red < 0.0:
+            per["blue_half"] += dt
+        elif into_red > 0.0:
+            per["red_half"] += dt
+        else:
+            per["blue_half"] += 0.5 * dt
+            per["red_half"] += 0.5 * dt
 
     def step(self) -> None:
         w = self.world

@@ -123,8 +123,16 @@ def play_job(job: dict) -> dict:
                           world_model=job["world_model"],
                           team_policy=job["team_policy"], radio=job["radio"], blue=teams["blue"], red=teams["red"]))
     return {"setting": job["setting"], "game": job["game"], "seed": job["seed"], "job": job_key(job), "score": s["score"], "falls": s["falls"],
-            "penalties": s["penalties"], "falls_by_cause": s["falls_by_cause"], "sim_seconds": s["sim_seconds"], "wall_seconds": s["wall_seconds"],
+            "penalties": s["penalties"], "falls_by_cause": s["falls_by_cause"], "territory": territory(s), "sim_seconds": s["sim_seconds"], "wall_seconds": s["wall_seconds"],
             "ball_trajectory_sha256": s["ball_trajectory_sha256"]}
+
+
+def territory(summary: dict) -> float | None:
+    """Blue's territory: the share of playing time the ball was in red's half (both halves), None
+    for a game without play. Far less noisy than goals, so a sweep can tell settings apart sooner."""
+    halves = summary.get("ball_time_per_half", {}).values()
+    red, total = sum(h["red_half"] for h in halves), sum(h["red_half"] + h["blue_half"] for h in halves)
+    return round(red / total, 4) if total > 0 else None
 
 
 def job_key(job: dict) -> str:
@@ -281,6 +289,8 @@ def table(grid: list[dict], results: list[dict]) -> list[dict]:
         goals = [r["score"]["blue"] + r["score"]["red"] for r in games]
         w, d, l = sum(x > 0 for x in diff), sum(x == 0 for x in diff), sum(x < 0 for x in diff)
         m, lo, hi = mean_interval([float(x) for x in diff])
+        # games logged before a record had the field are left out of its figure
+        terr = mean_interval([r["territory"] for r in games if r.get("territory") is not None])
         row = {"setting": si, **{k: v for k, v in setting.items()}, "games": n,
                "wins": w, "draws": d, "losses": l,
                "win_rate": round(w / n, 4) if n else 0.0, "win_ci95": [round(x, 4) for x in wilson(w, n)],
@@ -290,11 +300,16 @@ def table(grid: list[dict], results: list[dict]) -> list[dict]:
                "goals_per_game": round(statistics.fmean(goals), 4) if goals else 0.0,
                "falls_per_game": round(statistics.fmean(r["falls"] for r in games), 3) if games else 0.0,
                "penalties_per_game": round(statistics.fmean(r["penalties"] for r in games), 3) if games else 0.0,
+               "blue_territory": _rounded(terr[0]), "blue_territory_ci95": [_rounded(terr[1]), _rounded(terr[2])],
                # falls of robots pressed mostly by a teammate (games logged before falls had causes are left out)
                "teammate_falls_per_game": round(statistics.fmean(pushed), 3) if (pushed := [
                    r["falls_by_cause"]["teammate"] for r in games if "falls_by_cause" in r]) else None}
         rows.append(row)
     return rows
+
+
+def _rounded(x: float) -> float | None:
+    return None if math.isnan(x) else round(x, 4)
 
 
 def to_csv(rows: list[dict]) -> str:
@@ -319,6 +334,11 @@ def print_table(rows: list[dict]) -> None:
               f"losses {r['losses']} ({100 * r['loss_ci95'][0]:.0f}-{100 * r['loss_ci95'][1]:.0f})")
         print(f"  goal difference {r['goal_difference']:+.2f} (95 % {r['goal_difference_ci95'][0]:+.2f} to {r['goal_difference_ci95'][1]:+.2f}), "
               f"goals per game {r['goals_per_game']:.2f}, falls per game {r['falls_per_game']:.1f}")
+        if r["blue_territory"] is not None:
+            ci = r["blue_territory_ci95"]
+            band = f" (95 % {100 * ci[0]:.0f}-{100 * ci[1]:.0f})" if ci[0] is not None else ""
+            print(f"  blue's territory (ball in red's half) {100 * r['blue_territory']:.0f} %{band}, "
+                  f"teammate-push falls per game {r['teammate_falls_per_game']:.1f}")
 
 
 def parser() -> argparse.ArgumentParser:
