@@ -14,8 +14,9 @@ $(STAMP): pyproject.toml
 	$(VENV)/bin/python -m pip install -q -e '.[test]'
 	touch $(STAMP)
 
-# the full stack (vision, UKF, kick engine, team messages), two short halves: a few minutes here
-MATCH_ARGS ?= --half-seconds 30
+# the full stack (vision, UKF, kick engine, team messages), two short halves: a few minutes here;
+# both teams play the report's section-7 soccer (`spl match` alone plays the baseline, `basic`)
+MATCH_ARGS ?= --half-seconds 30 --behaviour soccer
 
 match: venv
 	$(VENV)/bin/spl match $(MATCH_ARGS) $(ARGS)
