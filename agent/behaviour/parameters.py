@@ -54,6 +54,7 @@ class SoccerParams:
     kick_min_strength: float = quantity(0.8, "", "a kick is requested only where the engine's measured strength (rolled / requested distance) is at least this")
     kick_reach_margin: float = quantity(15.0, "mm", "the ball must lie this far inside the kick engine's reach for the kick to be requested (the engine measures the ball again)")
     kick_evaluation_range: float = quantity(465.0, "mm", "within this ball distance the kicks are evaluated and the robot steps the ball onto its foot")
+    align_ball_bearing: float = quantity(180.0, "deg", "... and only while the ball lies within this bearing of the robot's heading (beyond, the approach goes on at walking speed); 180: wherever the ball lies in front")
     kick_ball_age: float = quantity(0.5, "s", "a kick is asked for only on a ball seen this recently (a ball kicked away while the head was down is not at the feet)")
     kick_ball_speed: float = quantity(150.0, "mm/s", "... and only on a ball rolling slower than this (the foot meets the ball 1.4 s after the request)")
     kick_angle_inside: float = quantity(30.0, "deg", "largest kick angle to the inside of the kicking leg")

@@ -387,7 +387,8 @@ class ApproachAndKick(Task):
             s.kick_reason = "paused at the ball (ball holding rule)"
             return None
         # Algorithm 2 runs once the ball is near enough to kick after a short final alignment
-        if dist < p.kick_evaluation_range and ball.rel_x > 0.0:
+        if dist < p.kick_evaluation_range and ball.rel_x > 0.0 \
+                and abs(math.atan2(ball.rel_y, ball.rel_x)) <= math.radians(p.align_ball_bearing):
             self.phase = "align"
             if self._kick_or_align(ctx, s, region, kicks, a_ball, a_theta, t):
                 return None

@@ -405,3 +405,17 @@ def test_a_field_player_going_round_a_ball_beside_its_penalty_area_does_not_walk
     # from inside, out over the nearer edge (the front, 50 mm away)
     vx, trace = field_vx(pose=(-2450.0, 900.0, math.pi))
     assert vx > 50.0 and any("inside" in line for line in trace.lines)
+
+
+def test_a_ball_far_to_the_side_is_not_stepped_onto_the_foot_but_approached():
+    # the ball within kick range but 40 deg off the robot's heading: a sidestep of 250 mm at the
+    # align speed takes seconds; beyond the align bearing the approach walks on instead
+    pose, ball = (1000.0, 0.0, 0.0), (1300.0, 250.0)
+    side = SoccerParams(align_ball_bearing=30.0)
+    _, trace = run(memory(pose=pose, ball=ball), params=side)
+    assert not trace.kicks and not trace.kick_reason  # no kick evaluated: walking on
+    _, trace = run(memory(pose=pose, ball=ball), params=SoccerParams(align_ball_bearing=50.0))
+    assert trace.kicks and trace.kick_reason.startswith("aligning")
+    # straight ahead it still aligns and kicks
+    req, trace = run(memory(pose=(1000.0, -60.0, 0.0), ball=(1165.0, 0.0)), params=side)
+    assert req.kick
