@@ -452,7 +452,9 @@ def command(argv: list[str]) -> int:
         print(json.dumps({k: v for k, v in result.items() if k != "games"}))
     else:
         print_table(result["table"])
-        print(f"{len(result['games'])} games on {args.engine} ({args.workers} workers) in {result['wall_seconds']:.1f} s")
+        earlier = f" ({result['games_from_log']} of them from {args.games_log})" if result["games_from_log"] else ""
+        print(f"{len(result['games'])} games{earlier}, {result['games_played']} played on {args.engine} ({args.workers} workers) "
+              f"in {result['wall_seconds']:.1f} s")
     return 0
 
 
