@@ -654,6 +654,10 @@ def print_summary(s: dict) -> None:
     for name, a in s["agents"].items():
         if a.get("penalties"):
             print(f"  {name} penalized: " + ", ".join(f"{k} x{v}" for k, v in sorted(a["penalties"].items())))
+    by = s.get("falls_by_cause") or {}
+    if sum(by.values()):
+        print(f"  falls: {sum(by.values())} (pressed by a teammate {by['teammate']}, by an opponent {by['opponent']}, "
+              f"by no robot {by['none']})")
     lost = [n for n, a in s["agents"].items() if a["crashed"]]
     if lost:
         print(f"  agents that stopped during the match: {', '.join(lost)}")

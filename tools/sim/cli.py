@@ -83,6 +83,9 @@ def print_summary(s: dict) -> None:
     pos = s["possession"]
     print(f"  possession blue {100 * pos['blue']:.0f} %, red {100 * pos['red']:.0f} %, nobody {100 * pos['none']:.0f} %;"
           f" falls {s['falls']}, penalties {s['penalties']}, kicks {s['kicks']}")
+    if s["falls"]:
+        by = s["falls_by_cause"]
+        print(f"  falls pressed by a teammate {by['teammate']}, by an opponent {by['opponent']}, by no robot {by['none']}")
     for half, d in s["ball_time_per_half"].items():
         print(f"  {half.replace('_', ' ')}: ball in blue's half {d['blue_half']:.0f} s, in red's half {d['red_half']:.0f} s")
     print(f"  {s['sim_seconds']:.1f}s simulated in {s['wall_seconds']:.2f}s wall ({s['real_time_factor']:.1f}x real time)")
