@@ -239,11 +239,11 @@ def fall_cause(key: str, cause: str) -> str:
     return "teammate" if cause.split("-")[0] == key.split("-")[0] else "opponent"
 
 
-def count_fall_causes(falls: Sequence[tuple[str, str]]) -> dict[str, int]:
-    """(fallen key, cause key) pairs counted by kind."""
+def count_fall_causes(records: Sequence[dict]) -> dict[str, int]:
+    """Fall records (`fall_event_records`) counted by kind."""
     out = dict.fromkeys(FALL_CAUSES, 0)
-    for key, cause in falls:
-        out[fall_cause(key, cause)] += 1
+    for e in records:
+        out[e["cause"]] += 1
     return out
 
 

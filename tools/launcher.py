@@ -35,7 +35,7 @@ from agent.process import add_log_arguments, log_policy_argv, log_policy_from_ar
 from spl import gc_packet
 from spl.messages import GameState
 from spl.penalties import DEFAULT_REFEREE_CONFIG, load_referee_config
-from field_server.body_model import FALL_CAUSES
+from field_server.body_model import count_fall_causes
 from field_server.referee import RefereeParams
 from spl.udp import DEFAULT_BROADCAST, check_port, check_udp_address
 from logs.recorder import Shutdown, finishing, install_shutdown
@@ -599,21 +599,13 @@ class Launcher:
                          "agents": sum(a["rejected"] for a in agents.values()),
                          "launcher": self.rejections.count()},
             "penalty_calls": field.get("penalty_calls", []),
-            "fall_events": field.get("fall_events", []), "falls_by_cause": falls_by_cause(field.get("fall_events", [])),
+            "fall_events": field.get("fall_events", []), "falls_by_cause": count_fall_causes(field.get("fall_events", [])),
             "external_gc": bool(self.args.external_gc),
             "external_gc_packets": field.get("external_gc_packets"),
             "udp_packets_sent": int(gc.get("udp_packets_sent", 0)),
             "hosts": self.hosts.summary() if self.hosts is not None else None,
             "cpu": cpu_summary(field, gc, {name: self._read(f"{name}.summary.json") for name in self.agents}, wall),
         }
-
-
-def falls_by_cause(events: list[dict]) -> dict[str, int]:
-    """The field server's fall events counted by kind (pressed mostly by a teammate, an opponent, no robot)."""
-    out = dict.fromkeys(FALL_CAUSES, 0)
-    for e in events:
-        out[e["cause"]] += 1
-    return out
 
 
 def cpu_summary(field: dict, gc: dict, agents: dict[str, dict], wall: float) -> dict:

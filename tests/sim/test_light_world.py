@@ -103,7 +103,7 @@ def test_a_robot_walking_into_another_is_blocked_and_both_fall_after_a_sustained
 
 
 def test_a_fall_is_put_down_to_the_robot_that_pressed_most():
-    from field_server.body_model import count_fall_causes
+    from field_server.body_model import count_fall_causes, fall_event_records
 
     w = LightWorld(np.random.default_rng(0))
     w.add_robot("blue", 1, -300.0, 0.0, 0.0, WalkNoise(**QUIET))
@@ -115,8 +115,9 @@ def test_a_fall_is_put_down_to_the_robot_that_pressed_most():
         w.set_command("red-3", 0.0, 0.0, 0.0, None, False)
         w.step()
     assert sorted((e[1], e[2]) for e in w.fall_events) == [("blue-1", "blue-2"), ("blue-2", "blue-1")]
-    assert count_fall_causes([(e[1], e[2]) for e in w.fall_events]) == {"teammate": 2, "opponent": 0, "none": 0}
-    assert count_fall_causes([("red-1", "blue-4"), ("red-2", "")]) == {"teammate": 0, "opponent": 1, "none": 1}
+    assert count_fall_causes(fall_event_records(w.fall_events)) == {"teammate": 2, "opponent": 0, "none": 0}
+    other = fall_event_records([(1.0, "red-1", "blue-4"), (2.0, "red-2", "")])
+    assert count_fall_causes(other) == {"teammate": 0, "opponent": 1, "none": 1}
 
 
 def test_a_robot_walking_alone_or_beside_another_does_not_fall():
