@@ -23,7 +23,9 @@ from spl.geometry import wrap_angle
 
 
 
-def _playing_intervals(run_dir: str) -> list[tuple[float, float]] | None:
+def playing_intervals(run_dir: str) -> list[tuple[float, float]] | None:
+    """(start, end) s of every stretch in the playing state, from the game controller's log; None
+    without that log (end inf: playing when the log ends)."""
     path = os.path.join(run_dir, "gamecontroller.mcap")
     if not os.path.exists(path):
         return None
@@ -52,7 +54,7 @@ def agent_accuracy(run_dir: str, agent: str, settle: float = 2.0) -> dict:
     team, player = agent.split("-")
     player = int(player)
     log = os.path.join(run_dir, f"{agent}.mcap")
-    playing = _playing_intervals(run_dir)
+    playing = playing_intervals(run_dir)
 
     def counted(t: float) -> bool:
         if playing is None:

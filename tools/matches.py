@@ -347,6 +347,11 @@ class SummaryFields:
         """Every fall: time (s), robot, pressed_by (the robot that pressed on it most, "" none), cause."""
         return list(self.summary.get("fall_events", []))
 
+    @property
+    def chasers(self) -> dict[str, dict[str, float]]:
+        """Per team, the share of playing time with no chaser, exactly one, two or more (`tools.roles`)."""
+        return dict(self.summary["chasers"])
+
 
 @dataclass
 class MatchResult(SummaryFields):
@@ -380,6 +385,14 @@ class MatchResult(SummaryFields):
     @cached_property
     def truth(self) -> Truth:
         return Truth(self.logs["field"])
+
+    @cached_property
+    def chasers(self) -> dict[str, dict[str, float]]:
+        """Per team, the share of playing time with no chaser, exactly one, two or more, from the
+        agents' logs (`spl roles`)."""
+        from tools.roles import match_chaser_shares
+
+        return match_chaser_shares(self.run_dir)["chasers"]
 
     def beliefs(self, robot: str) -> Beliefs:
         """One robot's beliefs, e.g. `beliefs("blue-1")`."""

@@ -37,15 +37,18 @@ def test_axes_make_a_grid_and_single_values_stay_fixed():
 
 
 def test_the_table_counts_wins_draws_and_losses():
-    results = [{"setting": 0, "game": i, "score": s, "falls": 0, "penalties": 0, "falls_by_cause": {"teammate": i}, "territory": 0.5 + 0.1 * i}
+    results = [{"setting": 0, "game": i, "score": s, "falls": 0, "penalties": 0, "falls_by_cause": {"teammate": i}, "territory": 0.5 + 0.1 * i,
+                "chasers": {"blue": {"none": 0.0, "one": 1.0 - 0.1 * i, "two_or_more": 0.1 * i}}}
                for i, s in
                enumerate([{"blue": 2, "red": 0}, {"blue": 0, "red": 0}, {"blue": 0, "red": 1}, {"blue": 1, "red": 0}])]
     row = sw.table([{}], results)[0]
     assert row["teammate_falls_per_game"] == pytest.approx(1.5)
     assert row["blue_territory"] == pytest.approx(0.65) and row["blue_territory_ci95"][0] < 0.65 < row["blue_territory_ci95"][1]
-    old = [{k: v for k, v in r.items() if k not in ("territory", "falls_by_cause")} for r in results]  # logged by an older sweep
+    assert row["blue_one_chaser"] == pytest.approx(0.85)
+    old = [{k: v for k, v in r.items() if k not in ("territory", "falls_by_cause", "chasers")} for r in results]  # logged by an older sweep
     row = sw.table([{}], old)[0]
     assert row["blue_territory"] is None and row["teammate_falls_per_game"] is None and row["wins"] == 2
+    assert row["blue_one_chaser"] is None
     assert (row["wins"], row["draws"], row["losses"]) == (2, 1, 1)
     assert row["goal_difference"] == pytest.approx(0.5) and row["goals_per_game"] == pytest.approx(1.0)
 

@@ -90,6 +90,22 @@ def test_agent_logs_hold_the_pipeline_blocks(matches):
     assert not any(t.endswith(("/GroundTruth", "/truth")) for t in topics)
 
 
+def test_the_role_figure_is_read_from_the_agents_logs(matches):
+    from tools.roles import match_chaser_shares
+
+    s = matches[0]
+    r = match_chaser_shares(os.path.dirname(s["logs"]["field"]))
+    assert r["agents"] == [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
+    for team in ("blue", "red"):
+        # two halves of 20 s, less the stoppages after goals, sampled at the cognition rate
+        assert 25.0 < r["playing_seconds"][team] <= 40.1
+        shares = r["chasers"][team]
+        assert sum(shares.values()) == pytest.approx(1.0, abs=1e-3)
+        # the baseline's only robot going to the ball is its striker (player 4; none while it is
+        # penalized): never two in a team, so a role of the other team is never counted in this one
+        assert shares["two_or_more"] == 0.0 and shares["one"] > 0.5
+
+
 def test_a_lone_striker_scores_and_the_summary_records_it(spl_match):
     s = match(spl_match, 5, agents="blue-4", halves=1, half_seconds=45, ready_seconds=5)
     assert s["score"]["blue"] >= 1 and s["score"]["red"] == 0

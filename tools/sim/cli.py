@@ -86,6 +86,9 @@ def print_summary(s: dict) -> None:
     if s["falls"]:
         by = s["falls_by_cause"]
         print(f"  falls pressed by a teammate {by['teammate']}, by an opponent {by['opponent']}, by no robot {by['none']}")
+    ch = s["chasers"]
+    print("  chasers (share of playing time): " + "; ".join(
+        f"{t} none {100 * c['none']:.0f} %, one {100 * c['one']:.0f} %, two or more {100 * c['two_or_more']:.0f} %" for t, c in ch.items()))
     for half, d in s["ball_time_per_half"].items():
         print(f"  {half.replace('_', ' ')}: ball in blue's half {d['blue_half']:.0f} s, in red's half {d['red_half']:.0f} s")
     print(f"  {s['sim_seconds']:.1f}s simulated in {s['wall_seconds']:.2f}s wall ({s['real_time_factor']:.1f}x real time)")

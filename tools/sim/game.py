@@ -32,7 +32,7 @@ import numpy as np
 from agent.config import AgentConfig
 from agent.parameters import parse_param_spec, provider_groups
 from agent.interfaces.headless import HeadlessInterface
-from agent.memory.blocks import RobotIdentity
+from agent.memory.blocks import BehaviourTrace, RobotIdentity
 from agent.runtime import AgentRuntime
 from field_server.body_model import TICK_SECONDS, WalkNoise, camera_due, count_fall_causes, fall_event_records
 from field_server.light_world import KickOutcome, LightRobot, LightSettings, LightWorld
@@ -49,6 +49,7 @@ from spl.rules import attack_sign, initial_position
 from teamcomm.budget import make_policy
 from teamcomm.local import LocalTeamAir, LocalTeamEndpoint
 from teamcomm.radio import RadioConfig
+from tools.roles import ChaserCount, chasers
 
 ALL_AGENTS = [f"{t}-{p}" for t in ("blue", "red") for p in (1, 2, 3, 4)]
 KICK_OUTCOME_PATH = os.path.join(os.path.dirname(__file__), "data", "kick_outcome.json")
@@ -203,6 +204,9 @@ class HeadlessGame:
         self.possession = {"blue": 0.0, "red": 0.0, "none": 0.0}
         self.ball_time: dict[str, dict[str, float]] = {}
         self.playing_seconds = 0.0
+        self.chaser_count = ChaserCount()
+        self._chasers_now = {"blue": 0, "red": 0}
+        """per team: how many robots on the field chose to chase, as of the last camera tick"""
         self.on_frame: Callable[[HeadlessGame], None] | None = None
         """Called after every camera tick's modules ran (step-by-step pictures)."""
         self.on_tick: Callable[[HeadlessGame], bool] | None = None
@@ -256,6 +260,8 @@ class HeadlessGame:
         self.playing_seconds += dt
         team = self.officials.referee.last_touch_team
         self.possession[team if team in ("blue", "red") else "none"] += dt
+        for t, n in self._chasers_now.items():
+            self.chaser_count.add(t, n, dt)
         into_red = self.world.ball[0] * attack_sign(game, "blue")
         # the half the ball is in, named after the team that defends it; on the centre line (the
         # kick-off spot) half to each
@@ -268,6 +274,12 @@ class HeadlessGame:
         else:
             per["blue_half"] += 0.5 * dt
             per["red_half"] += 0.5 * dt
+
+    def _count_chasers(self) -> None:
+        for team in self._chasers_now:
+            self._chasers_now[team] = chasers(r.interface.memory.get(BehaviourTrace).role for r in self.robots
+                                              if r.team == team and r.body.active and not r.body.penalized
+                                              and r.interface.memory.has(BehaviourTrace))
 
     def step(self) -> None:
         w = self.world
@@ -289,8 +301,10 @@ class HeadlessGame:
             if cmd is not None:
                 strike = (cmd.kick_leg, cmd.kick_heading, cmd.kick_distance) if cmd.kick_strike else None
                 w.set_command(r.key, cmd.walk_vx, cmd.walk_vy, cmd.walk_omega, cmd.joint_targets, cmd.kick_active, cmd.camera, strike)
-        if cam and self.on_frame is not None:
-            self.on_frame(self)
+        if cam:
+            self._count_chasers()
+            if self.on_frame is not None:
+                self.on_frame(self)
         w.step()
         self.events_pending.extend(self.officials.observe(w.sim_time, tick))
         self.officials.take_records()  # robots removed and returned: a headless game keeps no log
@@ -345,6 +359,7 @@ class HeadlessGame:
             "playing_seconds": round(playing, 2),
             "possession": {k: round(v / playing, 4) if playing > 0 else 0.0 for k, v in self.possession.items()},
             "ball_time_per_half": {h: {k: round(v, 2) for k, v in d.items()} for h, d in sorted(self.ball_time.items())},
+            "chasers": self.chaser_count.shares(),
             "kicks": self.world.kicks,
             "parameters": {t: {"team_config": c.team_config or "", "params": list(c.params)} for t, c in (("blue", blue_cfg), ("red", red_cfg))
                            if c.params or c.team_config},

@@ -123,7 +123,7 @@ def play_job(job: dict) -> dict:
                           world_model=job["world_model"],
                           team_policy=job["team_policy"], radio=job["radio"], blue=teams["blue"], red=teams["red"]))
     return {"setting": job["setting"], "game": job["game"], "seed": job["seed"], "job": job_key(job), "score": s["score"], "falls": s["falls"],
-            "penalties": s["penalties"], "falls_by_cause": s["falls_by_cause"], "territory": territory(s), "sim_seconds": s["sim_seconds"], "wall_seconds": s["wall_seconds"],
+            "penalties": s["penalties"], "falls_by_cause": s["falls_by_cause"], "territory": territory(s), "chasers": s["chasers"], "sim_seconds": s["sim_seconds"], "wall_seconds": s["wall_seconds"],
             "ball_trajectory_sha256": s["ball_trajectory_sha256"]}
 
 
@@ -291,6 +291,7 @@ def table(grid: list[dict], results: list[dict]) -> list[dict]:
         m, lo, hi = mean_interval([float(x) for x in diff])
         # games logged before a record had the field are left out of its figure
         terr = mean_interval([r["territory"] for r in games if r.get("territory") is not None])
+        one = mean_interval([r["chasers"]["blue"]["one"] for r in games if "chasers" in r])
         row = {"setting": si, **{k: v for k, v in setting.items()}, "games": n,
                "wins": w, "draws": d, "losses": l,
                "win_rate": round(w / n, 4) if n else 0.0, "win_ci95": [round(x, 4) for x in wilson(w, n)],
@@ -301,6 +302,8 @@ def table(grid: list[dict], results: list[dict]) -> list[dict]:
                "falls_per_game": round(statistics.fmean(r["falls"] for r in games), 3) if games else 0.0,
                "penalties_per_game": round(statistics.fmean(r["penalties"] for r in games), 3) if games else 0.0,
                "blue_territory": _rounded(terr[0]), "blue_territory_ci95": [_rounded(terr[1]), _rounded(terr[2])],
+               # the share of blue's playing time with exactly one robot chasing the ball
+               "blue_one_chaser": _rounded(one[0]), "blue_one_chaser_ci95": [_rounded(one[1]), _rounded(one[2])],
                # falls of robots pressed mostly by a teammate (games logged before falls had causes are left out)
                "teammate_falls_per_game": round(statistics.fmean(pushed), 3) if (pushed := [
                    r["falls_by_cause"]["teammate"] for r in games if "falls_by_cause" in r]) else None}
@@ -339,6 +342,8 @@ def print_table(rows: list[dict]) -> None:
             band = f" (95 % {100 * ci[0]:.0f}-{100 * ci[1]:.0f})" if ci[0] is not None else ""
             print(f"  blue's territory (ball in red's half) {100 * r['blue_territory']:.0f} %{band}, "
                   f"teammate-push falls per game {r['teammate_falls_per_game']:.1f}")
+        if r["blue_one_chaser"] is not None:
+            print(f"  blue had exactly one chaser {100 * r['blue_one_chaser']:.1f} % of its playing time")
 
 
 def parser() -> argparse.ArgumentParser:
