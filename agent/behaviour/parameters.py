@@ -44,6 +44,8 @@ class SoccerParams:
     defender_hysteresis: float = quantity(600.0, "mm", "the current defender keeps the role unless another is this much deeper")
     teammate_timeout: float = quantity(2.0, "s", "a teammate silent this long counts as absent")
     alone_chase_distance: float = quantity(1200.0, "mm", "hearing no teammate, a field player other than the highest-numbered chases only a ball this near; else it holds its number's post (2 defender, 3 supporter)")
+    seen_teammate_memory: float = quantity(1.5, "s", "hearing no teammate, a teammate seen (band colour) this recently counts where it was seen")
+    seen_teammate_margin: float = quantity(300.0, "mm", "... and a field player leaves the ball to such a teammate this much nearer to it (0: off)")
     # ---- approach and kick
     approach_distance: float = quantity(300.0, "mm", "the point behind the ball the approach aims at")
     circle_radius: float = quantity(380.0, "mm", "radius of the arc walked around the ball")

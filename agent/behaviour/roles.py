@@ -107,8 +107,10 @@ def _fastest(field_players: Sequence[Player], adjusted: dict[int, float]) -> Pla
 
 
 def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, opponents: Sequence[tuple[float, float]],
-                 params: SoccerParams) -> Assignment:
-    """Roles for every present player (absent and penalized players get none)."""
+                 params: SoccerParams, seen_teammates: Sequence[tuple[float, float]] = ()) -> Assignment:
+    """Roles for every present player (absent and penalized players get none). `seen_teammates`
+    (attack frame, mm): where teammates were seen lately, which matters only to a robot that hears
+    none of them."""
     present = [p for p in players if not p.penalized and p.silent <= params.teammate_timeout]
     roles: dict[int, str] = {}
     if any(p.player == 1 for p in present):
@@ -123,13 +125,27 @@ def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, op
         for p, r in zip(sorted(rest, key=lambda p: p.x), (DEFENDER, SUPPORTER)):
             roles[p.player] = r
         return Assignment(roles, {}, "no team ball: lowest number chases")
-    if len(present) == 1 and field_players[0].player in ALONE_POSTS:
+    if len(present) == 1:
         # hearing no teammate at all (team messages lost or off): the others are most likely on the
         # field unheard, and every field player chasing would crowd the ball and push each other
-        # over; hold the number's post unless the ball is near
+        # over. A teammate seen (band colour) nearer the ball and near enough that it chases
+        # whatever its number takes the ball; otherwise players 2 and 3 hold their posts unless
+        # the ball is near, and player 4 chases. The nearest robot within the chase distance sees
+        # none nearer, so someone always chases.
         me = field_players[0]
         d = math.hypot(ball[0] - me.x, ball[1] - me.y)
-        if d > params.alone_chase_distance:
+        margin, near = params.seen_teammate_margin, params.alone_chase_distance
+        if margin > 0.0:
+            for x, y in seen_teammates:
+                if x < -SPL_2011.half_length + SPL_2011.penalty_area_depth and abs(y) < SPL_2011.penalty_area_width / 2:
+                    continue  # the keeper, most likely: it clears only its own area
+                dt = math.hypot(ball[0] - x, ball[1] - y)
+                if dt < d - margin and dt <= near:
+                    role = ALONE_POSTS.get(me.player, SUPPORTER)
+                    roles[me.player] = role
+                    return Assignment(roles, {}, f"no teammate heard: a teammate seen {dt / 1000.0:.1f} m from the ball, "
+                                                 f"player {me.player} takes the {role} post")
+        if me.player in ALONE_POSTS and d > near:
             roles[me.player] = ALONE_POSTS[me.player]
             return Assignment(roles, {}, f"no teammate heard: player {me.player} holds the {ALONE_POSTS[me.player]} post (ball {d / 1000.0:.1f} m away)")
     approach = _BallApproach(ball, opponents, params)

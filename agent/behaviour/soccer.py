@@ -795,6 +795,8 @@ class SoccerBehaviour(Module):
         self.playing_since = -1.0
         """s: when the game state last turned to playing"""
         self.state = ""
+        self.seen_mates: list[tuple[float, float, float]] = []
+        """(s, field x, y mm): teammates seen lately (band colour), for a robot that hears none"""
 
     def update(self) -> None:
         m = self.memory
@@ -822,15 +824,23 @@ class SoccerBehaviour(Module):
         soccer.obstacles += [Obstacle(x, y) for x, y in opponents]
         obstacles = soccer.obstacles
         hypot = math.hypot
+        now = frame.sim_time
+        memory = p.seen_teammate_memory
+        mates = self.seen_mates = [s for s in self.seen_mates if now - s[0] <= memory] if self.seen_mates else []
         for r in m.get(RobotPercept).robots:
             x, y = to_field(me_pose, r.rel_x, r.rel_y)
+            if r.team == ident.team:
+                mates.append((now, x, y))
             for o in obstacles:
                 if hypot(x - o.x, y - o.y) < 400.0:
                     break
             else:
                 obstacles.append(Obstacle(x, y))
         a_ball = f.point(ball.x, ball.y) if ball.valid else None
-        assignment = R.assign_roles(players, a_ball, soccer.opponents_a, p)
+        timeout = p.teammate_timeout
+        heard = any(pl.silent <= timeout and not pl.penalized for pl in players[1:])
+        seen = () if heard else [f.point(x, y) for _, x, y in mates]
+        assignment = R.assign_roles(players, a_ball, soccer.opponents_a, p, seen)
         self.role = "" if penalized else assignment.roles.get(ident.player, R.DEFENDER)
         soccer.role = self.role
         ctx = Context(frame=frame, game=gs, ident=ident, pose=pose, ball=ball, sensors=m.get(SensorReadings),

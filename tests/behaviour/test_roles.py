@@ -4,6 +4,7 @@ import math
 
 from agent.behaviour.parameters import SoccerParams
 from agent.behaviour.roles import CHASER, DEFENDER, KEEPER, SUPPORTER, Player, assign_roles
+from spl.field import SPL_2011
 
 P = SoccerParams()
 
@@ -81,3 +82,25 @@ def test_hearing_no_teammate_a_field_player_holds_its_post_unless_the_ball_is_ne
     assert assign_roles(silent, (2000.0, 0.0), [], P).roles == {2: DEFENDER}
     heard = team(p1=dict(silent=5.0), p3=dict(silent=5.0))
     assert assign_roles(heard, (2000.0, 0.0), [], P).roles[4] == CHASER
+
+
+def test_hearing_no_teammate_a_field_player_leaves_the_ball_to_a_teammate_it_saw_nearer():
+    me = team()[2]  # player 3, alone in its world
+    ball = (me.x + 0.8 * P.alone_chase_distance, me.y)
+    assert assign_roles([me], ball, [], P).roles == {3: CHASER}
+    nearer = (ball[0] - 300.0, ball[1] + 100.0)
+    a = assign_roles([me], ball, [], P, seen_teammates=[nearer])
+    assert a.roles == {3: SUPPORTER} and "teammate seen" in a.reason
+    # not for a teammate only a little nearer (both would yield when their distances are close),
+    # nor one too far from the ball to chase it whatever its number, nor the keeper in its area
+    assert assign_roles([me], ball, [], P, seen_teammates=[(ball[0] - 0.8 * P.alone_chase_distance + 100.0, me.y)]).roles == {3: CHASER}
+    striker = team()[3]
+    assert assign_roles([striker], (striker.x + 3000.0, striker.y), [], P, seen_teammates=[(striker.x + 1000.0, striker.y)]).roles == {4: CHASER}
+    keeper_area = (-SPL_2011.half_length + 200.0, 0.0)
+    assert assign_roles([team()[1]], (keeper_area[0] + 400.0, 400.0), [], P, seen_teammates=[keeper_area]).roles[2] == CHASER
+    # the striker yields too, and the nearer teammate it leaves the ball to is within chase range
+    a = assign_roles([striker], (striker.x + 1500.0, striker.y), [], P, seen_teammates=[(striker.x + 1500.0, striker.y + 600.0)])
+    assert a.roles == {4: SUPPORTER}
+    # off: the margin 0
+    off = SoccerParams(seen_teammate_margin=0.0)
+    assert assign_roles([me], ball, [], off, seen_teammates=[nearer]).roles == {3: CHASER}

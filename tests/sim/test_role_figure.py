@@ -25,18 +25,24 @@ def test_chasers_are_counted_per_role_and_shares_add_up():
     assert c.shares()["red"] == {"none": 0.0, "one": 0.0, "two_or_more": 0.0}  # nothing counted
 
 
-def test_a_team_that_hears_itself_has_one_chaser_and_a_deaf_team_crowds_the_ball():
+def test_a_team_that_hears_itself_has_one_chaser_and_a_deaf_team_leaves_the_ball_to_a_teammate_it_sees():
     # soccer against soccer; red's team messages never arrive (every red -> red link loses all)
-    soccer = agent_config(default_config(), {"team_config": None, "params": []}, "soccer")
     radio = load_netem(os.path.join(ROOT, "bench", "results", "netem_red_team_silent.toml"), seed=3)
-    s = play(GameSettings(seed=3, half_seconds=40.0, halves=1, ready_seconds=3.0, blue=soccer, red=soccer, radio=radio))
-    blue, red = s["chasers"]["blue"], s["chasers"]["red"]
-    for shares in (blue, red):
+
+    def game(*params):
+        soccer = agent_config(default_config(), {"team_config": None, "params": list(params)}, "soccer")
+        return play(GameSettings(seed=3, half_seconds=40.0, halves=1, ready_seconds=3.0, blue=soccer, red=soccer, radio=radio))["chasers"]
+
+    seeing, blind = game(), game("SoccerBehaviour.seen_teammate_margin=0")
+    for shares in (*seeing.values(), *blind.values()):
         assert sum(shares.values()) == pytest.approx(1.0, abs=1e-3)
     # the shared ball and the shared roles: one chaser nearly all the time
-    assert blue["one"] > 0.9
-    # each deaf field player decides alone: the ball near two of them draws both
-    assert red["two_or_more"] > 0.3 and red["two_or_more"] > 5 * blue["two_or_more"]
+    assert seeing["blue"]["one"] > 0.9 and blind["blue"]["one"] > 0.9
+    # deaf field players deciding alone: the ball near two of them draws both, unless the farther
+    # one leaves it to the teammate it sees nearer
+    assert blind["red"]["two_or_more"] > 0.3
+    assert seeing["red"]["two_or_more"] < 0.5 * blind["red"]["two_or_more"]
+    assert seeing["red"]["none"] < 0.02  # and somebody still chases
 
 
 def test_spl_roles_names_what_is_missing():
