@@ -27,6 +27,7 @@ from agent.memory.blocks import (
 )
 from agent.world_model.team_ball import TeamBallFusion
 from spl.geometry import to_relative
+from spl.nao import WALK_MAX_VX, WALK_MAX_VY
 
 
 def memory(player=4, pose=(0.0, 0.0, 0.0), ball=(1500.0, 0.0), ball_age=0.1, mates=(), opponents=(), t=10.0, team="blue"):
@@ -419,3 +420,14 @@ def test_a_ball_far_to_the_side_is_not_stepped_onto_the_foot_but_approached():
     # straight ahead it still aligns and kicks
     req, trace = run(memory(pose=(1000.0, -60.0, 0.0), ball=(1165.0, 0.0)), params=side)
     assert req.kick
+
+
+def test_the_ball_is_stepped_onto_the_foot_at_the_walks_limits():
+    # ball 330 mm ahead and 160 mm to the left, a straight kick valid: far from the kick spot the
+    # step is as fast as the walk goes (the sideways part was the slow one at 60 mm/s)
+    req, trace = run(memory(pose=(1000.0, 0.0, 0.0), ball=(1330.0, 160.0)))
+    assert trace.kick_reason.startswith("aligning") and not req.kick
+    assert req.walk_vx == pytest.approx(WALK_MAX_VX) and req.walk_vy == pytest.approx(WALK_MAX_VY)
+    # near it the step slows down with the error (gain), so the foot does not run into the ball
+    req, trace = run(memory(pose=(1000.0, 0.0, 0.0), ball=(1230.0, 80.0)))
+    assert trace.kick_reason.startswith("aligning") and 0.0 < req.walk_vx < WALK_MAX_VX and 0.0 < req.walk_vy < WALK_MAX_VY

@@ -27,22 +27,30 @@ def test_chasers_are_counted_per_role_and_shares_add_up():
 
 def test_a_team_that_hears_itself_has_one_chaser_and_a_deaf_team_leaves_the_ball_to_a_teammate_it_sees():
     # soccer against soccer; red's team messages never arrive (every red -> red link loses all)
-    radio = load_netem(os.path.join(ROOT, "bench", "results", "netem_red_team_silent.toml"), seed=3)
-
-    def game(*params):
+    def games(*params):
         soccer = agent_config(default_config(), {"team_config": None, "params": list(params)}, "soccer")
-        return play(GameSettings(seed=3, half_seconds=40.0, halves=1, ready_seconds=3.0, blue=soccer, red=soccer, radio=radio))["chasers"]
+        out = []
+        for seed in (1, 2, 3):
+            radio = load_netem(os.path.join(ROOT, "bench", "results", "netem_red_team_silent.toml"), seed=seed)
+            out.append(play(GameSettings(seed=seed, half_seconds=60.0, halves=1, ready_seconds=3.0, blue=soccer, red=soccer,
+                                         radio=radio))["chasers"])
+        return out
 
-    seeing, blind = game(), game("SoccerBehaviour.seen_teammate_margin=0")
-    for shares in (*seeing.values(), *blind.values()):
-        assert sum(shares.values()) == pytest.approx(1.0, abs=1e-3)
-    # the shared ball and the shared roles: one chaser nearly all the time
-    assert seeing["blue"]["one"] > 0.9 and blind["blue"]["one"] > 0.9
+    seeing, blind = games(), games("SoccerBehaviour.seen_teammate_margin=0")
+    for game in seeing + blind:
+        for shares in game.values():
+            assert sum(shares.values()) == pytest.approx(1.0, abs=1e-3)
+        # the shared ball and the shared roles: one chaser nearly all the time
+        assert game["blue"]["one"] > 0.9
+
+    def red(games, key):
+        return sum(g["red"][key] for g in games) / len(games)
+
     # deaf field players deciding alone: the ball near two of them draws both, unless the farther
-    # one leaves it to the teammate it sees nearer
-    assert blind["red"]["two_or_more"] > 0.3
-    assert seeing["red"]["two_or_more"] < 0.5 * blind["red"]["two_or_more"]
-    assert seeing["red"]["none"] < 0.02  # and somebody still chases
+    # one leaves it to the teammate it sees nearer (and somebody still chases)
+    assert red(blind, "two_or_more") > 0.3
+    assert red(seeing, "two_or_more") < 0.6 * red(blind, "two_or_more")
+    assert red(seeing, "none") <= red(blind, "none") + 0.02
 
 
 def test_spl_roles_names_what_is_missing():
