@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -244,8 +245,11 @@ def test_ctrl_c_tears_the_hosts_down(tmp_path):
         # it listens beyond loopback: secure mode on by itself, said in one line
         assert lines[0] == "spl match: --hosts listens beyond loopback (tls/10.77.0.1:7447): secure mode on (mutual TLS, access control)"
         assert len([n for n in hosts.namespaces() if n.startswith(f"spl-m{p.pid}-")]) == 4
+        # keep reading what it says while it tears down: a full pipe would block its writes
+        drain = threading.Thread(target=lambda: lines.extend(line.rstrip("\n") for line in p.stderr), daemon=True)
+        drain.start()
         p.send_signal(signal.SIGINT)
-        assert p.wait(timeout=90) == 130
+        assert p.wait(timeout=90) == 130, lines[-20:]
     finally:
         if p.poll() is None:
             p.kill()
