@@ -826,7 +826,7 @@ class SoccerBehaviour(Module):
         hypot = math.hypot
         now = frame.sim_time
         memory = p.seen_teammate_memory
-        mates = self.seen_mates = [s for s in self.seen_mates if now - s[0] <= memory] if self.seen_mates else []
+        mates = self.seen_mates = [s for s in self.seen_mates if now - s[0] <= memory]
         for r in m.get(RobotPercept).robots:
             x, y = to_field(me_pose, r.rel_x, r.rel_y)
             if r.team == ident.team:
