@@ -6,8 +6,10 @@ Each subcommand lives with the code it drives and is a function `command(argv: l
 
 from __future__ import annotations
 
+import faulthandler
 import importlib
 import os
+import signal
 import sys
 import time
 
@@ -60,6 +62,9 @@ def main(argv: list[str] | None = None) -> int:
         from spl.cliutil import die_with_parent
 
         die_with_parent(int(launcher))  # started by `spl match`: never outlive it
+    # `kill -USR2 PID` prints every thread's Python stack to the process's stderr and lets it run
+    # on: the way to see where a process that does not stop is waiting
+    faulthandler.register(signal.SIGUSR2, all_threads=True, chain=False)
     module = importlib.import_module(COMMANDS[name][0])
     profile_dir = os.environ.get("SPL_PROFILE")
     try:

@@ -135,3 +135,21 @@ def test_a_second_launcher_for_the_same_run_folder_is_refused(tmp_path):
     (tmp_path / "same" / "field.mcap").write_bytes(b"")
     r = spl("match", "--out", str(tmp_path), "--match-id", "same", "--agents", "blue-1")
     assert r.returncode == 2 and "already holds a match's logs" in r.stderr
+
+
+def test_usr2_prints_every_threads_stack_and_the_command_runs_on():
+    # a headless game long enough to be running when the signal comes
+    p = subprocess.Popen([sys.executable, "-m", "tools.cli", "sim", "--seed", "1", "--half-seconds", "120", "--json"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    import json
+    import signal
+    import time
+
+    time.sleep(2.5)
+    p.send_signal(signal.SIGUSR2)
+    out, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err[-2000:]
+    assert "Current thread" in err and "(most recent call first)" in err
+    assert 'File "' in err  # frames named by file and line
+    summary = json.loads(out)
+    assert summary["game_over"] and summary["sim_seconds"] > 120  # played to its end

@@ -249,7 +249,13 @@ def test_ctrl_c_tears_the_hosts_down(tmp_path):
         drain = threading.Thread(target=lambda: lines.extend(line.rstrip("\n") for line in p.stderr), daemon=True)
         drain.start()
         p.send_signal(signal.SIGINT)
-        assert p.wait(timeout=90) == 130, lines[-20:]
+        try:
+            code = p.wait(timeout=90)
+        except subprocess.TimeoutExpired:
+            p.send_signal(signal.SIGUSR2)  # every thread's stack on stderr: where the teardown waits
+            time.sleep(3.0)
+            raise AssertionError("the launcher did not stop within 90 s of Ctrl-C:\n" + "\n".join(lines[-200:])) from None
+        assert code == 130, lines[-20:]
     finally:
         if p.poll() is None:
             p.kill()
