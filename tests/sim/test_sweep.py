@@ -96,3 +96,44 @@ def test_a_games_log_is_not_overwritten_or_misread(tmp_path):
         p = subprocess.run([sys.executable, "-m", "tools.cli", "sweep", *SMALL, *extra], capture_output=True, text=True, timeout=120)
         assert p.returncode == 2 and words in p.stderr and "Traceback" not in p.stderr, (extra, p.stderr)
     assert log.read_text().count("\n") == 3
+
+
+def test_the_code_version_follows_the_files_that_decide_a_game(tmp_path):
+    from tools.sim.sweep import code_version
+
+    (tmp_path / "agent").mkdir()
+    (tmp_path / "config").mkdir()
+    (tmp_path / "agent" / "logic.py").write_text("SPEED = 1\n")
+    (tmp_path / "config" / "Module.toml").write_text("x = 1\n")
+    first = code_version(str(tmp_path))
+    (tmp_path / "agent" / "notes.md").write_text("not code\n")
+    (tmp_path / "agent" / "__pycache__").mkdir()
+    (tmp_path / "agent" / "__pycache__" / "logic.py").write_text("compiled\n")
+    assert code_version(str(tmp_path)) == first  # documents and caches do not decide play
+    (tmp_path / "config" / "Module.toml").write_text("x = 2\n")
+    second = code_version(str(tmp_path))
+    assert second != first
+    (tmp_path / "config" / "Module.toml").rename(tmp_path / "config" / "Other.toml")
+    assert code_version(str(tmp_path)) not in (first, second)  # a renamed file is another version
+
+
+def test_a_resumed_sweep_plays_again_the_games_of_other_code(tmp_path):
+    log = tmp_path / "games.jsonl"
+    first = run([*SMALL, "--games", "1", "--workers", "1", "--games-log", str(log)])
+    records = [json.loads(x) for x in log.read_text().splitlines()]
+    assert [r["code"] for r in records] == [first["code"]] * 2
+    records[1]["code"] = "0123456789abcdef"  # as if played before an edit of the team
+    log.write_text("".join(json.dumps(r) + "\n" for r in records))
+    other = tmp_path / "other.jsonl"
+    other.write_text(log.read_text())
+    argv = [sys.executable, "-m", "tools.cli", "sweep", *SMALL, "--games", "1", "--workers", "1", "--resume"]
+    p = subprocess.run([*argv, "--games-log", str(log)], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    again = json.loads(p.stdout)
+    assert (again["games_from_log"], again["games_played"]) == (1, 1)
+    assert "1 games of this sweep in the log were played by other code (1 by 0123456789abcdef" in p.stderr
+    assert again["table"] == first["table"]  # the same code plays the same game again
+    # the change is known not to alter play: count the game of the other version
+    p = subprocess.run([*argv, "--any-code", "--games-log", str(other)], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["games_played"] == 0 and "other code" not in p.stderr

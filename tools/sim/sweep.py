@@ -19,7 +19,11 @@ Long sweeps: `--games-log FILE` appends every game to FILE (JSON lines) the mome
 stopped sweep (Ctrl-C, a killed session, a lost worker) keeps what it played; `--resume` reads the
 log back and plays only the games it lacks. A game in the log counts when its job (seed, setting,
 parameters, behaviours, world model, radio, times) is one of this sweep's, by a hash of the job, so
-`--games 100` can later be raised to `--games 200` and only the new games are played.
+`--games 100` can later be raised to `--games 200` and only the new games are played. Every game
+also carries the version of the code that played it (`code_version`: a hash of the sources and
+parameter files that decide a game); a logged game of other code is played again, so a resumed
+table never mixes two versions of the team (`--any-code` counts such games when the change is
+known not to alter play).
 """
 
 from __future__ import annotations
@@ -122,7 +126,8 @@ def play_job(job: dict) -> dict:
     s = play(GameSettings(seed=job["seed"], half_seconds=job["half_seconds"], halves=job["halves"], ready_seconds=job["ready_seconds"],
                           world_model=job["world_model"],
                           team_policy=job["team_policy"], radio=job["radio"], blue=teams["blue"], red=teams["red"]))
-    return {"setting": job["setting"], "game": job["game"], "seed": job["seed"], "job": job_key(job), "score": s["score"], "falls": s["falls"],
+    return {"setting": job["setting"], "game": job["game"], "seed": job["seed"], "job": job_key(job), "code": job.get("code"),
+            "score": s["score"], "falls": s["falls"],
             "penalties": s["penalties"], "falls_by_cause": s["falls_by_cause"], "territory": territory(s), "chasers": s["chasers"], "sim_seconds": s["sim_seconds"], "wall_seconds": s["wall_seconds"],
             "ball_trajectory_sha256": s["ball_trajectory_sha256"]}
 
@@ -135,9 +140,32 @@ def territory(summary: dict) -> float | None:
     return round(red / total, 4) if total > 0 else None
 
 
+PLAY_SOURCES = ("agent", "field_server", "gamecontroller", "teamcomm", "spl", "tools/sim", "config")
+"""What decides a headless game: the robot's logic, the worlds, the referee, the radio, the simulator
+and the parameter files (folders, relative to the repository root)."""
+
+
+def code_version(root: str | None = None) -> str:
+    """Hex digest of every source and data file (.py, .toml, .json) under `PLAY_SOURCES`, names and
+    contents: two checkouts that play the same games have the same version; an edit anywhere there
+    changes it (a comment too: the version cannot tell which edits leave play unchanged)."""
+    root = root or os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    h = hashlib.sha256()
+    for top in PLAY_SOURCES:
+        for folder, dirs, files in os.walk(os.path.join(root, top)):
+            dirs[:] = sorted(d for d in dirs if d != "__pycache__" and not d.startswith("."))
+            for name in sorted(files):
+                if name.endswith((".py", ".toml", ".json")):
+                    path = os.path.join(folder, name)
+                    h.update(os.path.relpath(path, root).replace(os.sep, "/").encode() + b"\0")
+                    with open(path, "rb") as fh:
+                        h.update(hashlib.sha256(fh.read()).digest())
+    return h.hexdigest()[:16]
+
+
 def job_key(job: dict) -> str:
     """What makes a game: every field of its job but its place in this sweep's table (hex digest)."""
-    what = {k: v for k, v in job.items() if k not in ("setting", "game")}
+    what = {k: v for k, v in job.items() if k not in ("setting", "game", "code")}
     text = json.dumps(what, sort_keys=True, separators=(",", ":"), default=_plain)
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
@@ -154,7 +182,8 @@ class GamesLog:
 
     def __init__(self, path: str, resume: bool):
         self.path = path
-        self.played: dict[str, dict] = {}
+        self.played: dict[tuple[str, str | None], dict] = {}
+        """The logged games by (job key, code version)."""
         self.dropped_tail = False
         if os.path.exists(path) and os.path.getsize(path) > 0:
             if not resume:
@@ -181,10 +210,21 @@ class GamesLog:
                     self.dropped_tail = True
                     continue
                 raise ValueError(f"games log {self.path} line {i} is not a game record ({exc})") from None
-            self.played[key] = game
+            self.played[(key, game.get("code"))] = game
         if self.dropped_tail:  # end the file at the last whole record so appended games start on a line of their own
             with open(self.path, "w", encoding="utf-8") as fh:
                 fh.writelines(json.dumps(g) + "\n" for g in self.played.values())
+
+    def find(self, key: str, code: str | None) -> tuple[dict | None, str | None]:
+        """The logged game of this job played by `code` (any version: None), and else the version
+        of a logged game of this job played by other code (None: the job was never played)."""
+        game = self.played.get((key, code)) if code is not None else None
+        if game is not None:
+            return game, None
+        others = [(c, g) for (k, c), g in self.played.items() if k == key]
+        if code is None and others:
+            return others[-1][1], None
+        return None, (others[-1][0] or "unknown") if others else None
 
     def append(self, game: dict) -> None:
         self._fh.write(json.dumps(game) + "\n")
@@ -200,6 +240,7 @@ def build_jobs(args: argparse.Namespace) -> tuple[list[dict], list[dict]]:
     grid = settings_grid(axes)
     base = team_parameters({"blue": args.blue_config, "red": args.red_config}, fixed)
     radio = radio_config_from_args(args, seed=args.seed)
+    code = code_version()
     jobs = []
     for si, setting in enumerate(grid):
         params = dict(base)
@@ -207,7 +248,7 @@ def build_jobs(args: argparse.Namespace) -> tuple[list[dict], list[dict]]:
             team, _, rest = key.partition(":")
             params[team] = with_items(params[team], [f"{rest}={_toml(value)}"])
         for gi in range(args.games):
-            jobs.append({"setting": si, "game": gi, "seed": args.seed + gi, "half_seconds": args.half_seconds, "halves": args.halves,
+            jobs.append({"setting": si, "game": gi, "code": code, "seed": args.seed + gi, "half_seconds": args.half_seconds, "halves": args.halves,
                          "ready_seconds": args.ready_seconds,
                          "world_model": args.world_model, "team_policy": args.team_policy, "radio": radio, "parameters": params,
                          "behaviour": {t: (args.blue_behaviour if t == "blue" else args.red_behaviour) or args.behaviour for t in ("blue", "red")}})
@@ -374,6 +415,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--games-log", default=None, metavar="FILE",
                    help="append every game to FILE (JSON lines) as it ends, so a stopped sweep keeps what it played")
     p.add_argument("--resume", action="store_true", help="continue the --games-log FILE: play only the games it lacks")
+    p.add_argument("--any-code", action="store_true",
+                   help="with --resume, count logged games played by another version of the code (a change known not to alter play)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
 
@@ -381,16 +424,24 @@ def parser() -> argparse.ArgumentParser:
 def sweep(args: argparse.Namespace, log: GamesLog | None = None) -> dict:
     """Play the sweep's games (those the games log lacks) and tabulate all of them."""
     grid, jobs = build_jobs(args)
+    code = jobs[0]["code"]
     earlier = []
+    other_code: dict[str, int] = {}
     if log is not None:
         todo = []
         for job in jobs:
-            game = log.played.get(job_key(job))
+            game, other = log.find(job_key(job), None if args.any_code else job["code"])
             if game is None:
                 todo.append(job)
+                if other is not None:
+                    other_code[other] = other_code.get(other, 0) + 1
             else:  # its place in this sweep's table (the log may come from a sweep of other --games or grid)
                 earlier.append({**game, "setting": job["setting"], "game": job["game"]})
         jobs = todo
+    if other_code:
+        versions = ", ".join(f"{n} by {v}" for v, n in sorted(other_code.items()))
+        print(f"spl sweep: {sum(other_code.values())} games of this sweep in the log were played by other code ({versions}; "
+              f"this is {code}): they are played again (--any-code counts them)", file=sys.stderr)
     done = log.append if log is not None else None
     t0 = time.monotonic()
     if args.engine == "dask":
@@ -400,7 +451,7 @@ def sweep(args: argparse.Namespace, log: GamesLog | None = None) -> dict:
     results = sorted(earlier + results, key=lambda r: (r["setting"], r["game"]))
     return {"engine": args.engine, "workers": args.workers, "games_per_setting": args.games, "seed_base": args.seed,
             "half_seconds": args.half_seconds, "halves": args.halves, "world_model": args.world_model,
-            "games_played": len(jobs), "games_from_log": len(earlier),
+            "code": code, "games_played": len(jobs), "games_from_log": len(earlier),
             "wall_seconds": round(time.monotonic() - t0, 2), "table": table(grid, results), "games": results}
 
 
@@ -414,6 +465,8 @@ def command(argv: list[str]) -> int:
         return fail("spl sweep", f"ready time must be >= 0, got {args.ready_seconds}")
     if args.address and args.engine != "dask":
         return fail("spl sweep", "--address needs --engine dask")
+    if args.any_code and not args.resume:
+        return fail("spl sweep", "--any-code needs --resume")
     if args.resume and not args.games_log:
         return fail("spl sweep", "--resume needs --games-log FILE")
     try:
