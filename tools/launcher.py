@@ -505,11 +505,14 @@ class Launcher:
                     p.send_signal(signal.SIGTERM)
                 except ProcessLookupError:
                     pass
+        # one deadline for all of them (not 15 s each: ten stuck processes would hold Ctrl-C for minutes)
+        deadline = time.monotonic() + 15.0
         for p in self.procs.values():
             try:
-                p.wait(timeout=15.0)
+                p.wait(timeout=max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 p.kill()
+                p.wait()
 
     def _read(self, name: str) -> dict:
         try:
