@@ -32,7 +32,7 @@ class SoccerParams:
     medium_distance: float = quantity(1750.0, "mm", "medium kicks")
     short_distance: float = quantity(850.0, "mm", "short kicks (and the fallback)")
     side_heading: float = quantity(30.0, "deg", "leftward and rightward kicks, from the robot's heading")
-    kick_heading_sigma: float = quantity(5.0, "deg", "the kick's own direction spread, added to the localization's")
+    kick_heading_sigma: float = quantity(2.5, "deg", "the kick's own direction spread, added to the localization's (the kick engine measured 0.85 robust sigma, worst 2.3; 5 lost to 2.5 headless, 24 won 53 drawn 3 lost of 80)")
     robot_radius: float = quantity(150.0, "mm", "half the width an opponent covers, for the gaps beside the keeper")
     # ---- roles
     walk_speed: float = quantity(180.0, "mm/s", "walk speed assumed in the time-to-ball estimate")
