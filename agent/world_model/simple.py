@@ -4,7 +4,8 @@ Pose: each frame the odometry increment moves the estimate; landmarks seen this 
 posts, line intersections, the centre circle) are matched to the nearest field landmark of the
 same kind within a gate; with two or more matches a least-squares rigid fit gives a pose
 measurement that is blended in, with one match only the position is nudged. The game state sets
-the belief where the rules put the robot (start on the sideline, placement in set).
+the belief where the rules put the robot (start on the sideline, placement in set, back from a
+penalty at one of the two sideline entry spots: the one whose view matches the landmarks seen).
 Ball: a constant-gain filter in field coordinates with rolling friction. Opponents: last seen
 positions, merged when close, forgotten after a while.
 
@@ -15,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from spl.rules import attack_sign, initial_position, ready_position
+from spl.rules import attack_sign, initial_position, ready_position, sideline_entry_position
 from agent.framework.module import COGNITION, Module
 from agent.memory.blocks import (
     BallModel,
@@ -54,6 +55,7 @@ class SimpleWorldModelParams:
     initial_sigma: float = quantity(150.0, "mm", "position sigma at the initial position")
     placed_sigma: float = quantity(200.0, "mm", "position sigma after the referee's placement in set")
     placement_distance: float = quantity(400.0, "mm", "in set, a belief this far from the kick-off position is replaced by it")
+    entry_decision_time: float = quantity(5.0, "s", "back from a penalty, the two sideline entry spots are both followed until the landmarks tell them apart, or this long")
     heading_sigma: float = quantity(math.radians(5.0), "rad", "heading sigma reported at zero position sigma")
     position_sigma_per_heading_sigma: float = quantity(5000.0, "mm/rad", "the reported heading sigma grows by 1 rad per this much position sigma")
     ball_gain: float = quantity(0.5, "", "blend of a seen ball into the ball estimate")
@@ -117,6 +119,10 @@ class SimpleWorldModel(Module):
         self.last_odo = None
         self.last_state = ""
         self.last_half = True
+        self.was_penalized = False
+        self.entries: list[list[float]] = []
+        """Back from a penalty and not yet told apart: both sideline entry poses (`pose` is one of them)."""
+        self.entries_until = 0.0
         self.ball = [0.0, 0.0, 0.0, 0.0]  # x, y, vx, vy
         self.ball_seen_time = -1e9
         self.last_time = None
@@ -138,6 +144,32 @@ class SimpleWorldModel(Module):
         self.last_state = gs.state
         self.last_half = gs.first_half
 
+    def _penalty_events(self, gs: GameState, ident: RobotIdentity, t: float) -> None:
+        """Back from a penalty the robot stands at one of the two sideline entry spots of its own
+        half (the rules); both are followed until the landmarks tell which (`_choose_entry`)."""
+        own = gs.team_info(ident.team)
+        idx = ident.player - 1
+        penalized = 0 <= idx < len(own.penalties) and own.penalties[idx] != 0
+        if self.was_penalized and not penalized:
+            self.entries = [list(e) for e in sideline_entry_position(ident.player, attack_sign(gs, ident.team), self.field)]
+            self.pose = self.entries[0]
+            self.sigma = self.params.placed_sigma
+            self.entries_until = t + self.params.entry_decision_time
+        self.was_penalized = penalized
+
+    def _choose_entry(self, goals: GoalPercept, feats: FieldFeaturePercept, t: float) -> None:
+        """Of the entry poses, the one under which more of this frame's landmarks match; decided
+        once one matches more than the other (or the time is up)."""
+        scores = []
+        for e in self.entries:
+            self.pose = e
+            pairs = self._landmarks(goals, feats)
+            scores.append(len(self._consistent(pairs)) if len(pairs) >= 2 else len(pairs))
+        best = max(range(len(scores)), key=scores.__getitem__)
+        self.pose = self.entries[best]
+        if (scores[best] > 0 and scores.count(scores[best]) == 1) or t >= self.entries_until:
+            self.entries = []
+
     def _odometry(self, sensors: SensorReadings) -> None:
         odo = (sensors.odometry_x, sensors.odometry_y, sensors.odometry_theta)
         if self.last_odo is not None:
@@ -145,10 +177,11 @@ class SimpleWorldModel(Module):
             d = (odo[0] - last[0], odo[1] - last[1], odo[2] - last[2])
             c, s = math.cos(-last[2]), math.sin(-last[2])
             dx, dy = c * d[0] - s * d[1], s * d[0] + c * d[1]  # increment in the robot frame
-            c, s = math.cos(self.pose[2]), math.sin(self.pose[2])
-            self.pose[0] += c * dx - s * dy
-            self.pose[1] += s * dx + c * dy
-            self.pose[2] = wrap_angle(self.pose[2] + wrap_angle(d[2]))
+            for pose in self.entries or (self.pose,):
+                c, s = math.cos(pose[2]), math.sin(pose[2])
+                pose[0] += c * dx - s * dy
+                pose[1] += s * dx + c * dy
+                pose[2] = wrap_angle(pose[2] + wrap_angle(d[2]))
             self.sigma = min(self.params.max_sigma, self.sigma + self.params.odometry_sigma_per_m * math.hypot(dx, dy) / 1000.0)
         self.last_odo = odo
 
@@ -276,8 +309,14 @@ class SimpleWorldModel(Module):
         dt = 0.0 if self.last_time is None else max(0.0, t - self.last_time)
         self.last_time = t
         self._reset_for_game_state(gs, ident)
+        self._penalty_events(gs, ident, t)
+        if self.entries and self.pose is not self.entries[0] and self.pose is not self.entries[-1]:
+            self.entries = []  # the game state placed the robot meanwhile
         self._odometry(m.get(SensorReadings))
-        self._correct(self._landmarks(m.get(GoalPercept), m.get(FieldFeaturePercept)))
+        goals, feats = m.get(GoalPercept), m.get(FieldFeaturePercept)
+        if self.entries:
+            self._choose_entry(goals, feats, t)
+        self._correct(self._landmarks(goals, feats))
         self._ball(m.get(BallPercept), t, dt)
         self._opponents(m.get(RobotPercept), ident, t)
 

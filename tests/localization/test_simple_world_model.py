@@ -50,3 +50,55 @@ def test_of_three_matches_the_one_contradicting_both_others_is_dropped():
     for _ in range(30):
         wm._correct(pairs)
     assert math.hypot(wm.pose[0] - truth[0], wm.pose[1] - truth[1]) < 5.0
+
+
+def _penalty_memory(penalty):
+    from agent.memory.blocks import (BallPercept, FieldFeaturePercept, FrameInfo, GameState, GoalPercept, RobotIdentity,
+                                     RobotPercept, SensorReadings, TeamInfo)
+
+    m = Memory()
+    m.set(RobotIdentity(team="blue", player=2))
+    m.set(FrameInfo(sim_time=0.0, camera_frame=True))
+    m.set(SensorReadings())
+    m.set(GameState(state="playing", kicking_team="blue", teams=[TeamInfo(team="blue", goal_colour="blue", penalties=[0, penalty, 0, 0]),
+                                                                 TeamInfo(team="red", goal_colour="yellow", penalties=[0] * 4)]))
+    for b in (BallPercept(), GoalPercept(), FieldFeaturePercept(), RobotPercept()):
+        m.set(b)
+    return m
+
+
+def _posts_seen_from(pose):
+    """The goal posts a robot at `pose` sees within 90 degrees either side of its heading (a head scan)."""
+    from agent.memory.blocks import GoalPercept, GoalPostPercept
+    from spl.field import SPL_2011
+
+    posts = []
+    for p in SPL_2011.goal_posts:
+        rx, ry = to_relative(pose, p.x, p.y)
+        if abs(math.atan2(ry, rx)) < math.pi / 2:
+            posts.append(GoalPostPercept(colour=p.colour, side="unknown", rel_x=rx, rel_y=ry, distance=math.hypot(rx, ry),
+                                         bearing=math.atan2(ry, rx)))
+    return GoalPercept(posts=posts)
+
+
+@pytest.mark.parametrize("entry", [0, 1])
+def test_back_from_a_penalty_the_belief_is_the_entry_spot_the_goals_show(entry):
+    from agent.memory.blocks import FrameInfo, GameState, GoalPercept, RobotPose, TeamInfo
+    from spl.rules import attack_sign, sideline_entry_position
+
+    m = _penalty_memory(penalty=1)
+    wm = SimpleWorldModel(m, np.random.default_rng(0))
+    wm.update()
+    wm.pose = [-900.0, -100.0, 2.4]  # where the belief drifted while the robot stood at the sideline
+    wm.update()
+    gs = m.get(GameState)
+    truth = sideline_entry_position(2, attack_sign(gs, "blue"))[entry]
+    m.set(GameState(state="playing", kicking_team="blue", teams=[TeamInfo(team="blue", goal_colour="blue", penalties=[0] * 4),
+                                                                 TeamInfo(team="red", goal_colour="yellow", penalties=[0] * 4)]))
+    for k in range(1, 31):  # one second back in play, standing at the entry spot
+        m.set(FrameInfo(tick=k, sim_time=k / 30.0, camera_frame=True))
+        m.set(_posts_seen_from(truth) if k > 3 else GoalPercept())  # the first frames see nothing yet
+        wm.update()
+    pose = m.get(RobotPose)
+    assert math.hypot(pose.x - truth[0], pose.y - truth[1]) < 50.0, (pose, truth)
+    assert abs(math.remainder(pose.theta - truth[2], 2 * math.pi)) < math.radians(3.0)
