@@ -107,10 +107,11 @@ def _fastest(field_players: Sequence[Player], adjusted: dict[int, float]) -> Pla
 
 
 def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, opponents: Sequence[tuple[float, float]],
-                 params: SoccerParams, seen_teammates: Sequence[tuple[float, float]] = ()) -> Assignment:
+                 params: SoccerParams, seen_teammates: Sequence[tuple[float, float]] = (),
+                 penalized_numbers: Sequence[int] = ()) -> Assignment:
     """Roles for every present player (absent and penalized players get none). `seen_teammates`
-    (attack frame, mm): where teammates were seen lately, which matters only to a robot that hears
-    none of them."""
+    (attack frame, mm): where teammates were seen lately, and `penalized_numbers`: the teammates
+    the game controller has penalized; both matter only to a robot that hears none of them."""
     present = [p for p in players if not p.penalized and p.silent <= params.teammate_timeout]
     roles: dict[int, str] = {}
     if any(p.player == 1 for p in present):
@@ -130,9 +131,11 @@ def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, op
         # field unheard, and every field player chasing would crowd the ball and push each other
         # over. A teammate seen (band colour) nearer the ball and near enough that it chases
         # whatever its number takes the ball; otherwise players 2 and 3 hold their posts unless
-        # the ball is near, and player 4 chases. The nearest robot within the chase distance sees
-        # none nearer, so someone always chases.
+        # the ball is near, and the highest-numbered field player the game controller has not
+        # penalized (player 4 when all play) chases. The nearest robot within the chase distance
+        # sees none nearer, so someone always chases.
         me = field_players[0]
+        on_field = [n for n in (2, 3, 4) if n not in penalized_numbers or n == me.player]
         d = math.hypot(ball[0] - me.x, ball[1] - me.y)
         margin, near = params.seen_teammate_margin, params.alone_chase_distance
         if margin > 0.0:
@@ -145,7 +148,7 @@ def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, op
                     roles[me.player] = role
                     return Assignment(roles, {}, f"no teammate heard: a teammate seen {dt / 1000.0:.1f} m from the ball, "
                                                  f"player {me.player} takes the {role} post")
-        if me.player in ALONE_POSTS and d > near:
+        if me.player in ALONE_POSTS and d > near and me.player != max(on_field):
             roles[me.player] = ALONE_POSTS[me.player]
             return Assignment(roles, {}, f"no teammate heard: player {me.player} holds the {ALONE_POSTS[me.player]} post (ball {d / 1000.0:.1f} m away)")
     approach = _BallApproach(ball, opponents, params)

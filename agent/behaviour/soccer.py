@@ -839,8 +839,9 @@ class SoccerBehaviour(Module):
         a_ball = f.point(ball.x, ball.y) if ball.valid else None
         timeout = p.teammate_timeout
         heard = any(pl.silent <= timeout and not pl.penalized for pl in players[1:])
-        seen = () if heard else [f.point(x, y) for _, x, y in mates]
-        assignment = R.assign_roles(players, a_ball, soccer.opponents_a, p, seen)
+        seen, benched = ((), ()) if heard else ([f.point(x, y) for _, x, y in mates],
+                                               [n for n, pen in enumerate(ti.penalties, 1) if pen != 0 and n != ident.player])
+        assignment = R.assign_roles(players, a_ball, soccer.opponents_a, p, seen, benched)
         self.role = "" if penalized else assignment.roles.get(ident.player, R.DEFENDER)
         soccer.role = self.role
         ctx = Context(frame=frame, game=gs, ident=ident, pose=pose, ball=ball, sensors=m.get(SensorReadings),

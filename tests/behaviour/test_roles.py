@@ -84,6 +84,17 @@ def test_hearing_no_teammate_a_field_player_holds_its_post_unless_the_ball_is_ne
     assert assign_roles(heard, (2000.0, 0.0), [], P).roles[4] == CHASER
 
 
+def test_hearing_no_teammate_the_highest_numbered_field_player_not_penalized_chases():
+    # the game controller says who is penalized, heard or not: with player 4 out, player 3 chases
+    # the far ball, and with 3 and 4 out player 2 does; nobody is left holding a post for them
+    two, three = team()[1], team()[2]
+    ball = lambda me: (me.x + 2500.0, me.y)  # noqa: E731
+    assert assign_roles([three], ball(three), [], P, penalized_numbers=[4]).roles == {3: CHASER}
+    assert assign_roles([two], ball(two), [], P, penalized_numbers=[4]).roles == {2: DEFENDER}
+    assert assign_roles([two], ball(two), [], P, penalized_numbers=[3, 4]).roles == {2: CHASER}
+    assert assign_roles([two], ball(two), [], P, penalized_numbers=[1, 3]).roles == {2: DEFENDER}  # 4 plays and chases
+
+
 def test_hearing_no_teammate_a_field_player_leaves_the_ball_to_a_teammate_it_saw_nearer():
     me = team()[2]  # player 3, alone in its world
     ball = (me.x + 0.8 * P.alone_chase_distance, me.y)
