@@ -84,6 +84,14 @@ class TeamInfo:
     secs_till_unpenalised: list[int] = records("seconds left per player penalty")
     message_budget: int = integer(0, "messages", "team messages the team may still send this game (GameController)")
 
+    def penalized(self, player: int) -> bool:
+        """Whether the game controller has `player` (1..N) penalized."""
+        return 0 < player <= len(self.penalties) and self.penalties[player - 1] != 0
+
+    def penalized_players(self) -> list[int]:
+        """The numbers of the players the game controller has penalized."""
+        return [n for n, code in enumerate(self.penalties, 1) if code != 0]
+
 
 @record
 class GameState:

@@ -337,7 +337,7 @@ class PlaySoccer(Task):
         state = ctx.game.state
         penalized = False
         ti = ctx.game.team_info(ctx.ident.team)
-        if 0 < ctx.ident.player <= len(ti.penalties) and ti.penalties[ctx.ident.player - 1] != 0:
+        if ti.penalized(ctx.ident.player):
             penalized = True
         if penalized:
             return Stand(mode="penalized")

@@ -809,7 +809,7 @@ class SoccerBehaviour(Module):
         sign = attack_sign(gs, ident.team)
         f = AttackFrame(sign)
         ti = gs.team_info(ident.team)
-        penalized = 0 < ident.player <= len(ti.penalties) and ti.penalties[ident.player - 1] != 0
+        penalized = ti.penalized(ident.player)
         soccer = Soccer(params=p, frame=f, reach=self.reach, strength=self.strength)
         if gs.state == "playing" and self.state != "playing":
             self.playing_since = frame.sim_time
@@ -839,8 +839,7 @@ class SoccerBehaviour(Module):
         a_ball = f.point(ball.x, ball.y) if ball.valid else None
         timeout = p.teammate_timeout
         heard = any(pl.silent <= timeout and not pl.penalized for pl in players[1:])
-        seen, benched = ((), ()) if heard else ([f.point(x, y) for _, x, y in mates],
-                                               [n for n, pen in enumerate(ti.penalties, 1) if pen != 0 and n != ident.player])
+        seen, benched = ((), ()) if heard else ([f.point(x, y) for _, x, y in mates], ti.penalized_players())
         assignment = R.assign_roles(players, a_ball, soccer.opponents_a, p, seen, benched)
         self.role = "" if penalized else assignment.roles.get(ident.player, R.DEFENDER)
         soccer.role = self.role

@@ -39,7 +39,7 @@ class TeamMessageComposer(Module):
         ident = m.get(RobotIdentity)
         gs = m.get(GameState)
         ti = gs.team_info(ident.team)
-        penalized = 0 < ident.player <= len(ti.penalties) and ti.penalties[ident.player - 1] != 0
+        penalized = ti.penalized(ident.player)
         cov = pose.covariance if len(pose.covariance) == 9 else [0.0] * 9
         sigma = math.sqrt(max(0.0, 0.5 * (cov[0] + cov[4])))
         max_age = self.params.opponent_max_age

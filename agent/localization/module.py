@@ -173,9 +173,7 @@ class MultiModelLocalization(Module):
         f.begin_frame()
         now = frame.sim_time
         odo = (sensors.odometry_x, sensors.odometry_y, sensors.odometry_theta)
-        own = gs.team_info(ident.team)
-        idx = ident.player - 1
-        penalized = 0 <= idx < len(own.penalties) and own.penalties[idx] != 0
+        penalized = gs.team_info(ident.team).penalized(ident.player)
 
         if not self._started:
             self._started = True

@@ -147,9 +147,7 @@ class SimpleWorldModel(Module):
     def _penalty_events(self, gs: GameState, ident: RobotIdentity, t: float) -> None:
         """Back from a penalty the robot stands at one of the two sideline entry spots of its own
         half (the rules); both are followed until the landmarks tell which (`_choose_entry`)."""
-        own = gs.team_info(ident.team)
-        idx = ident.player - 1
-        penalized = 0 <= idx < len(own.penalties) and own.penalties[idx] != 0
+        penalized = gs.team_info(ident.team).penalized(ident.player)
         if self.was_penalized and not penalized:
             self.entries = [list(e) for e in sideline_entry_position(ident.player, attack_sign(gs, ident.team), self.field)]
             self.pose = self.entries[0]
