@@ -1,9 +1,12 @@
 """Bad input gets a one-line error naming the problem and a non-zero exit."""
 
+import json
 import os
+import signal
 import socket
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -139,17 +142,13 @@ def test_a_second_launcher_for_the_same_run_folder_is_refused(tmp_path):
 
 def test_usr2_prints_every_threads_stack_and_the_command_runs_on():
     # a headless game long enough to be running when the signal comes
-    p = subprocess.Popen([sys.executable, "-m", "tools.cli", "sim", "--seed", "1", "--half-seconds", "120", "--json"],
+    p = subprocess.Popen([sys.executable, "-m", "tools.cli", "sim", "--seed", "1", "--half-seconds", "240", "--json"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    import json
-    import signal
-    import time
-
-    time.sleep(2.5)
+    time.sleep(2.0)  # the game runs for several seconds more: the signal finds it playing
     p.send_signal(signal.SIGUSR2)
     out, err = p.communicate(timeout=120)
     assert p.returncode == 0, err[-2000:]
     assert "Current thread" in err and "(most recent call first)" in err
     assert 'File "' in err  # frames named by file and line
     summary = json.loads(out)
-    assert summary["game_over"] and summary["sim_seconds"] > 120  # played to its end
+    assert summary["game_over"] and summary["sim_seconds"] > 240  # played to its end
