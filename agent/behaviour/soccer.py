@@ -84,6 +84,9 @@ class Soccer:
     kick_reason: str = ""
     kickoff_wait: bool = False
     """the opponents' kick-off: the ball is not in play yet, the centre circle is theirs"""
+    wing: bool = False
+    """a supporter that hears no teammate and is not player 3 (player 4 leaving the ball to a
+    teammate it sees): it takes the spot on the ball's outer side, not player 3's"""
 
 
 # ======================================================================== motion helpers ===
@@ -643,16 +646,22 @@ class Chaser(Task):
 
 
 class Supporter(Task):
-    """Behind and beside the ball, towards the field's centre: ready for rebounds and loose balls."""
+    """Behind and beside the ball, towards the field's centre: ready for rebounds and loose balls.
+    A wing supporter (two supporters, each hearing no teammate) takes the ball's outer side, so
+    the two do not walk to one spot and push each other over."""
 
     def step(self, ctx):
         s: Soccer = ctx.soccer
         p = s.params
         ball = ctx.ball
+        wing = self.params.get("wing", False)
         if not ball.valid or ball.age > 4.0:
-            return GoToPosition(x=round(s.frame.field_point(-500.0, 0.0)[0], -1), y=0.0, theta=None)
+            fx, fy = s.frame.field_point(-500.0, -900.0 if wing else 0.0)
+            return GoToPosition(x=round(fx, -1), y=round(fy, -1), theta=None)
         bx, by = s.frame.point(ball.x, ball.y)
         side = -1.0 if by > 0 else 1.0
+        if wing:
+            side = -side
         x = _clamp(bx - p.supporter_back, -G.half_length + G.penalty_area_depth + 300.0, G.half_length - 800.0)
         y = _clamp(by + side * p.supporter_side, -G.half_width + 400.0, G.half_width - 400.0)
         fx, fy = s.frame.field_point(x, y)
@@ -750,7 +759,7 @@ class Playing(Task):
         if role == R.CHASER:
             return Chaser()
         if role == R.SUPPORTER:
-            return Supporter()
+            return Supporter(wing=True) if ctx.soccer.wing else Supporter()
         return Defender()
 
 
@@ -839,10 +848,21 @@ class SoccerBehaviour(Module):
         a_ball = f.point(ball.x, ball.y) if ball.valid else None
         timeout = p.teammate_timeout
         heard = any(pl.silent <= timeout and not pl.penalized for pl in players[1:])
+        if not heard:
+            # no teammate's pose by message: the teammates seen lately, where they were last seen,
+            # are walked around too (one behind the robot, or beside it out of the camera's view,
+            # is still there); the newest sighting of each, older ones farther than 250 mm from it
+            for _, x, y in reversed(mates):  # newest first: a teammate's older sightings fall near it
+                for o in obstacles:
+                    if hypot(x - o.x, y - o.y) < 250.0:
+                        break
+                else:
+                    obstacles.append(Obstacle(x, y, True))
         seen, benched = ((), ()) if heard else ([f.point(x, y) for _, x, y in mates], ti.penalized_players())
         assignment = R.assign_roles(players, a_ball, soccer.opponents_a, p, seen, benched)
         self.role = "" if penalized else assignment.roles.get(ident.player, R.DEFENDER)
         soccer.role = self.role
+        soccer.wing = not heard and self.role == R.SUPPORTER and ident.player != 3
         ctx = Context(frame=frame, game=gs, ident=ident, pose=pose, ball=ball, sensors=m.get(SensorReadings),
                       sign=sign, penalized=penalized, soccer=soccer, request=MotionRequest())
         self.root.run(ctx)

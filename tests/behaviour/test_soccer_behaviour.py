@@ -1,6 +1,7 @@
 """The report's soccer behaviour as a module: roles from team messages, the team ball, kicks at the ball."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -17,7 +18,9 @@ from agent.memory.blocks import (
     MotionRequest,
     OpponentModel,
     RobotIdentity,
+    RobotPercept,
     RobotPose,
+    SeenRobot,
     SensorReadings,
     TeamBallModel,
     TeamInfo,
@@ -431,3 +434,49 @@ def test_the_ball_is_stepped_onto_the_foot_at_the_walks_limits():
     # near it the step slows down with the error (gain), so the foot does not run into the ball
     req, trace = run(memory(pose=(1000.0, 0.0, 0.0), ball=(1230.0, 80.0)))
     assert trace.kick_reason.startswith("aligning") and 0.0 < req.walk_vx < WALK_MAX_VX and 0.0 < req.walk_vy < WALK_MAX_VY
+
+
+def _target(trace) -> tuple[float, float]:
+    """The field point of the GoToPosition in a trace."""
+    line = next(line for line in trace.lines if "GoToPosition" in line)
+    x, y = re.search(r"x=([-\d.e+]+), y=([-\d.e+]+)", line).groups()
+    return float(x), float(y)
+
+
+def _seen(m, *robots):
+    """RobotPercept of blue robots at these robot-relative points."""
+    m.set(RobotPercept(robots=[SeenRobot(team="blue", rel_x=x, rel_y=y) for x, y in robots]))
+
+
+def test_hearing_no_teammate_players_3_and_4_leaving_the_ball_support_from_opposite_sides():
+    # both see a teammate at the ball and leave it: player 3 supports from the ball's side towards
+    # the field's centre, player 4 from its outer side (one spot for both: they push each other over)
+    def supporter_spot(player):
+        m = memory(player=player, pose=(0.0, 0.0, 0.0), ball=(1000.0, 600.0))
+        _seen(m, (850.0, 450.0))
+        _, trace = run(m)
+        assert trace.role == "supporter" and "no teammate heard" in trace.role_reason
+        return _target(trace)
+
+    (x3, y3), (x4, y4) = supporter_spot(3), supporter_spot(4)
+    assert y3 < 600.0 < y4 and y4 - y3 > 1000.0
+    assert x3 == x4
+
+
+def test_hearing_no_teammate_a_teammate_seen_a_moment_ago_is_walked_around_out_of_view():
+    def sideways(seen_before: bool) -> float:
+        m = memory(player=4, pose=(0.0, 0.0, 0.0), ball=(1500.0, 0.0), t=10.0)
+        if seen_before:
+            _seen(m, (250.0, 120.0))  # ahead, a little to the left
+        fusion, b = TeamBallFusion(m, np.random.default_rng(0)), soccer_behaviour(m)
+        fusion.update()
+        b.update()
+        m.set(FrameInfo(tick=1033, sim_time=10.33, camera_frame=True))
+        _seen(m)  # out of view now
+        fusion.update()
+        b.update()
+        assert m.get(BehaviourTrace).role == "chaser"
+        return m.get(MotionRequest).walk_vy
+
+    assert sideways(False) == pytest.approx(0.0, abs=1.0)
+    assert sideways(True) < -10.0  # steps right, away from where the teammate was
