@@ -646,7 +646,8 @@ class Chaser(Task):
 
 
 class Supporter(Task):
-    """Behind and beside the ball, towards the field's centre: ready for rebounds and loose balls.
+    """Beside the ball (level with it by default, `supporter_back` behind it), towards the field's
+    centre: ready for rebounds and loose balls, and for the ball the chaser's kick sends forward.
     A wing supporter (two supporters, each hearing no teammate) takes the ball's outer side, so
     the two do not walk to one spot and push each other over."""
 

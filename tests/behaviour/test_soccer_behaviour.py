@@ -376,7 +376,7 @@ def test_it_steps_in_rather_than_kick_from_where_the_engine_kicks_weakly():
 
 
 def test_a_supporter_walking_back_to_its_position_goes_around_the_ball():
-    # ahead of the ball, its place is 0.9 m behind it: the straight way crosses the ball (and the
+    # ahead of the ball, its place 0.9 m behind it: the straight way crosses the ball (and the
     # chasers contesting it)
     mate = dict(player=4, x=1100.0, y=300.0, theta=0.0, ball_x=1500.0, ball_y=50.0, ball_age=0.1, role="chaser")
     keeper = dict(player=1, x=-2600.0, y=0.0, theta=0.0, ball_x=1500.0, ball_y=50.0, ball_age=0.1, role="keeper")
@@ -389,8 +389,8 @@ def test_a_supporter_walking_back_to_its_position_goes_around_the_ball():
         b = m.get(BallModel)
         return (req.walk_vx * b.rel_x + req.walk_vy * b.rel_y) / math.hypot(b.rel_x, b.rel_y)
 
-    assert towards_ball(SoccerParams(position_ball_clearance=0.0)) > 30.0  # straight at it
-    assert towards_ball() < 0.0
+    assert towards_ball(SoccerParams(position_ball_clearance=0.0, supporter_back=900.0)) > 30.0  # straight at it
+    assert towards_ball(SoccerParams(supporter_back=900.0)) < 0.0
 
 
 def test_a_field_player_going_round_a_ball_beside_its_penalty_area_does_not_walk_into_it():
