@@ -86,7 +86,7 @@ class SoccerParams:
     kickoff_circle_margin: float = quantity(200.0, "mm", "the chaser waits this far outside the centre circle")
     dribble_stop_distance: float = quantity(220.0, "mm", "near the ball the robot does not walk towards an opponent nearer than this")
     # ---- positions
-    supporter_back: float = quantity(0.0, "mm", "the supporter stays this far behind the ball (negative: ahead; headless against 900, 80 games of 120 s: 26 won, 43 drawn, 11 lost)")
+    supporter_back: float = quantity(-300.0, "mm", "the supporter stays this far behind the ball (negative: ahead; headless, 80 games of 120 s each: against 0 28 won, 36 drawn, 16 lost; 0 against 900 26/43/11; self-play goals in 40 games: -300 46, 0 27, 900 33)")
     supporter_side: float = quantity(900.0, "mm", "... and this far to the side, towards the field's centre")
     defender_distance: float = quantity(1700.0, "mm", "the defender stands this far from the own goal towards the ball")
     keeper_distance: float = quantity(400.0, "mm", "the keeper stands this far in front of the goal centre towards the ball")

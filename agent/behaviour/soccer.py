@@ -646,8 +646,9 @@ class Chaser(Task):
 
 
 class Supporter(Task):
-    """Beside the ball (level with it by default, `supporter_back` behind it), towards the field's
-    centre: ready for rebounds and loose balls, and for the ball the chaser's kick sends forward.
+    """Beside the ball (`supporter_back` behind it; by default a little ahead), towards the
+    field's centre: ready for rebounds and loose balls, and for the ball the chaser's kick sends
+    forward.
     A wing supporter (two supporters, each hearing no teammate) takes the ball's outer side, so
     the two do not walk to one spot and push each other over."""
 
