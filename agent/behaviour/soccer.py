@@ -658,7 +658,7 @@ class Supporter(Task):
         ball = ctx.ball
         wing = self.params.get("wing", False)
         if not ball.valid or ball.age > 4.0:
-            fx, fy = s.frame.field_point(-500.0, -900.0 if wing else 0.0)
+            fx, fy = s.frame.field_point(-500.0, -p.supporter_side if wing else 0.0)
             return GoToPosition(x=round(fx, -1), y=round(fy, -1), theta=None)
         bx, by = s.frame.point(ball.x, ball.y)
         side = -1.0 if by > 0 else 1.0
@@ -786,6 +786,15 @@ class PlaySoccer(Task):
 # =================================================================================== module ===
 
 
+def _add_unless_near(obstacles: list[Obstacle], x: float, y: float, radius: float, teammate: bool = False) -> None:
+    """Append an obstacle at (x, y) (field, mm) unless one is already within `radius` of it."""
+    hypot = math.hypot
+    for o in obstacles:
+        if hypot(x - o.x, y - o.y) < radius:
+            return
+    obstacles.append(Obstacle(x, y, teammate))
+
+
 class SoccerBehaviour(Module):
     """Behaviour provider: the report's soccer (roles, kick region, kick selection, active head)."""
 
@@ -834,7 +843,6 @@ class SoccerBehaviour(Module):
         me_pose = (pose.x, pose.y, pose.theta)
         soccer.obstacles += [Obstacle(x, y) for x, y in opponents]
         obstacles = soccer.obstacles
-        hypot = math.hypot
         now = frame.sim_time
         memory = p.seen_teammate_memory
         mates = self.seen_mates = [s for s in self.seen_mates if now - s[0] <= memory]
@@ -842,11 +850,7 @@ class SoccerBehaviour(Module):
             x, y = to_field(me_pose, r.rel_x, r.rel_y)
             if r.team == ident.team:
                 mates.append((now, x, y))
-            for o in obstacles:
-                if hypot(x - o.x, y - o.y) < 400.0:
-                    break
-            else:
-                obstacles.append(Obstacle(x, y))
+            _add_unless_near(obstacles, x, y, 400.0)
         a_ball = f.point(ball.x, ball.y) if ball.valid else None
         timeout = p.teammate_timeout
         heard = any(pl.silent <= timeout and not pl.penalized for pl in players[1:])
@@ -855,11 +859,7 @@ class SoccerBehaviour(Module):
             # are walked around too (one behind the robot, or beside it out of the camera's view,
             # is still there); the newest sighting of each, older ones farther than 250 mm from it
             for _, x, y in reversed(mates):  # newest first: a teammate's older sightings fall near it
-                for o in obstacles:
-                    if hypot(x - o.x, y - o.y) < 250.0:
-                        break
-                else:
-                    obstacles.append(Obstacle(x, y, True))
+                _add_unless_near(obstacles, x, y, 250.0, teammate=True)
         seen, benched = ((), ()) if heard else ([f.point(x, y) for _, x, y in mates], ti.penalized_players())
         assignment = R.assign_roles(players, a_ball, soccer.opponents_a, p, seen, benched)
         self.role = "" if penalized else assignment.roles.get(ident.player, R.DEFENDER)
