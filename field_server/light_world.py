@@ -16,7 +16,8 @@ result (`KickOutcome`, from `tools/sim/data/kick_outcome.json`): the requested d
 engine's reach times the engine's strength where the ball lies at the strike (`KickStrength`,
 measured over the reach: full near the foot's spot, a third of it at the reach's far edge) plus a
 normal relative error, in the requested direction within the leg's range plus the direction error
-measured there and a normal one. Without a strength table: the strength at the foot's spot.
+measured there and a normal one. Without a strength table: the strength at the foot's spot. A fast
+kick (`kick_fast`) takes the fast kick's measured median distance and spreads.
 
 The interface mirrors `FieldWorld` where the field server's officiating uses it (placing robots
 and the ball, freezing the ball, poses, truth, who touched the ball). Units: mm, rad, s.
@@ -81,14 +82,20 @@ class KickOutcome:
     strength: KickStrength | None = None
     """The engine's strength and direction error by ball position; None: `1 + distance_bias` and
     `heading_bias` wherever the ball lies in front of the feet."""
+    fast: KickOutcome | None = None
+    """The fast kick's figures (`MotionRequest.kick_fast`; its biases and spreads), None: as the full kick."""
 
     @classmethod
     def from_dict(cls, d: dict, strength: KickStrength | None = None) -> KickOutcome:
+        fast = d.get("fast_kick")
         return cls(strength=strength, distance_bias=float(d["distance_bias"]), distance_sigma=float(d["distance_sigma"]),
                    heading_bias=math.radians(float(d["heading_bias_deg"])), heading_sigma=math.radians(float(d["heading_sigma_deg"])),
                    reach=(float(d["reach_mm"][0]), float(d["reach_mm"][1])),
                    angle_inside=math.radians(float(d.get("angle_inside_deg", 30.0))),
-                   angle_outside=math.radians(float(d.get("angle_outside_deg", 5.0))))
+                   angle_outside=math.radians(float(d.get("angle_outside_deg", 5.0))),
+                   fast=cls(distance_bias=float(fast["distance_bias"]), distance_sigma=float(fast["distance_sigma"]),
+                            heading_bias=math.radians(float(fast["heading_bias_deg"])),
+                            heading_sigma=math.radians(float(fast["heading_sigma_deg"]))) if fast else None)
 
     def bounded_heading(self, leg: str, heading: float) -> float:
         if leg == "right":
@@ -142,8 +149,8 @@ class LightRobot:
     odometry: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     joint_angles: list[float] = field(default_factory=stand_posture)
     kick_active: bool = False
-    strike: tuple[str, float, float] | None = None
-    """(leg, heading, distance) of a kick whose foot meets the ball on the next step."""
+    strike: tuple | None = None
+    """(leg, heading, distance[, fast]) of a kick whose foot meets the ball on the next step."""
     camera: str = "top"
     penalized: bool = False
     active: bool = True
@@ -214,7 +221,7 @@ class LightWorld:
         return r
 
     def set_command(self, key: str, vx: float, vy: float, omega: float, joint_targets: list[float] | None, kick_active: bool,
-                    camera: str = "top", strike: tuple[str, float, float] | None = None) -> None:
+                    camera: str = "top", strike: tuple | None = None) -> None:
         r = self.robots[key]
         r.command = limit_command(vx, vy, omega)
         if joint_targets:
@@ -377,7 +384,8 @@ class LightWorld:
                 r.lag = 0.0
 
     def _strike(self, r: LightRobot) -> None:
-        leg, heading, distance = r.strike
+        leg, heading, distance, *fast = r.strike
+        fast = bool(fast and fast[0])
         r.strike = None
         if r.fallen or self.ball_frozen_at is not None:
             return
@@ -394,9 +402,17 @@ class LightWorld:
                 return  # where the engine's foot does not move the ball
         else:
             ratio, error = 1.0 + k.distance_bias, k.heading_bias
+        distance_sigma, heading_sigma = k.distance_sigma, k.heading_sigma
+        if fast and k.fast is not None:
+            # the fast kick: the full kick's strength scaled by the two kicks' measured median
+            # distances, the fast kick's own spread
+            f = k.fast
+            ratio *= (1.0 + f.distance_bias) / (1.0 + k.distance_bias)
+            error += f.heading_bias - k.heading_bias
+            distance_sigma, heading_sigma = f.distance_sigma, f.heading_sigma
         z = self._z3()
-        d = clamp(distance, k.reach[0], k.reach[1]) * max(0.0, ratio + k.distance_sigma * z[0])
-        direction = r.theta + bounded + error + k.heading_sigma * z[1]
+        d = clamp(distance, k.reach[0], k.reach[1]) * max(0.0, ratio + distance_sigma * z[0])
+        direction = r.theta + bounded + error + heading_sigma * z[1]
         v = ball_speed_for_distance(d, self.deceleration)
         self.ball_vel[:] = (v * math.cos(direction), v * math.sin(direction))
         self.kicks += 1

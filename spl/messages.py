@@ -140,6 +140,7 @@ class MotionCommand:
     kick_leg: KickLeg = text("", "light motion only: the kicking leg, left or right")
     kick_heading: float = quantity(0.0, "rad", "light motion only: requested ball direction, robot-relative")
     kick_distance: float = quantity(0.0, "mm", "light motion only: requested kick distance")
+    kick_fast: bool = flag(False, "light motion only: the striking kick is the fast kick (its own measured spread)")
 
 
 @record

@@ -89,9 +89,9 @@ def records(doc: str = "") -> Any:
     return _Declared(factory=list, doc=doc)
 
 
-def nested(cls: type, doc: str = "") -> Any:
-    """One nested record, default constructed."""
-    return _Declared(factory=cls, doc=doc)
+def nested(cls: type, doc: str = "", factory: Any = None) -> Any:
+    """One nested record, default constructed (or made by `factory`, for other defaults)."""
+    return _Declared(factory=factory or cls, doc=doc)
 
 
 # ---- the decorator ------------------------------------------------------------------------------

@@ -19,6 +19,9 @@ A kick runs through the states of the report's Table 2:
   back/forward distances shrink until the whole path is inside the legs' workspace.
 * Distance control: the Kick state's interpolation time t = a·ln(d) + b (d in mm), bounded to
   0.17–0.4 s, from the calibrated model file (`spl calibrate-kick`).
+* A fast kick (`KickRequest.fast`) runs the same states and foot path with short wind-up and
+  follow-through durations (`fast_kick_timing`): the ball moves after about 0.5 s instead of 1.4 s,
+  for a ball an opponent is about to reach.
 
 Every foot target is turned into joint angles by the analytic leg inverse kinematics.
 """
@@ -150,6 +153,15 @@ class KickTiming:
     shift_weight_back: float = quantity(0.40, "s", "Shift Weight Back")
 
 
+def fast_kick_timing() -> KickTiming:
+    """The fast kick's state durations: the same states and foot path with short wind-up and
+    follow-through (one camera frame in Check Ball). Measured in the PyBullet world
+    (`python -m tools.sim.kick_outcome`): the ball moves 0.52 s after the request instead of
+    1.44 s, the kick takes 1.2 s instead of 2.6 s, with the same distance and direction."""
+    return KickTiming(head_settle=0.05, ball_frames=1, shift_weight=0.10, align_1=0.08, align_2=0.10, hold_after_kick=0.05,
+                      move_foot_back=0.20, place_foot_down=0.15, shift_weight_back=0.20)
+
+
 @dataclass(frozen=True)
 class KickRequest:
     leg: str = ""
@@ -158,6 +170,8 @@ class KickRequest:
     """Desired ball direction, robot-relative (rad)."""
     distance: float = 2000.0
     """Desired kick distance (mm)."""
+    fast: bool = False
+    """The fast kick's timing (short wind-up), e.g. with an opponent at the ball."""
 
 
 def _hermite(p0: np.ndarray, m0: np.ndarray, p1: np.ndarray, m1: np.ndarray, t: float) -> np.ndarray:
@@ -367,10 +381,13 @@ class KickEngine:
     """Runs one kick at a time through the Table 2 states; call `step` every tick."""
 
     def __init__(self, model: KickDistanceModel, geometry: KickGeometry = KickGeometry(), timing: KickTiming = KickTiming(),
-                 check_ball_head: tuple[float, float] = (0.0, math.radians(22.0))):
+                 check_ball_head: tuple[float, float] = (0.0, math.radians(22.0)), fast_timing: KickTiming | None = None):
         self.model = model
         self.geometry = geometry
         self.timing = timing
+        self.fast_timing = fast_timing if fast_timing is not None else fast_kick_timing()
+        self._timing = timing
+        """the running kick's durations (`timing`, or `fast_timing` for a fast request)"""
         self.check_ball_head = check_ball_head
         self.stand = stand_posture()
         self.stand_feet = {s: leg_forward(s, get_leg(self.stand, s)) for s in ("L", "R")}
@@ -395,6 +412,7 @@ class KickEngine:
         if self.active:
             return False
         self.request = request
+        self._timing = self.fast_timing if request.fast else self.timing
         self.plan = None
         self.observations = []
         self.log = []
@@ -420,7 +438,7 @@ class KickEngine:
         self._feet = dict(self.stand_feet)
 
     def _duration(self, state: str) -> float:
-        tm = self.timing
+        tm = self._timing
         if state == "kick":
             return self.plan.interpolation_time if self.plan else 0.3
         return {
@@ -466,7 +484,7 @@ class KickEngine:
 
     def _check_ball(self, ball: BallObservation | None) -> str:
         """Check Ball; returns "" to stay, "go" to continue, or an abort reason."""
-        tm, req = self.timing, self.request
+        tm, req = self._timing, self.request
         assert req is not None
         if self.t_state >= tm.head_settle and ball is not None:
             self.observations.append(ball)
@@ -505,7 +523,7 @@ class KickEngine:
         if self.state == "kick":
             s = minimum_jerk(self.t_state / duration)
             self._feet[plan.side] = plan.path.pose(s)
-            if self.t_state >= duration + self.timing.hold_after_kick:
+            if self.t_state >= duration + self._timing.hold_after_kick:
                 self._enter("move_foot_back")
         else:
             ends = self._targets_for(self.state)

@@ -6,9 +6,10 @@ for the motion engine), moves the head towards its targets at the joints' speed 
 kick as the kick engine times it: from a rising `MotionRequest.kick` the robot stands still with
 `kick_active` set for `kick_duration` s, and `strike_delay` s after the request the command says
 `kick_strike` with the requested leg, direction and distance - the moment the engine's foot meets
-the ball, when the light world gives the ball the kick engine's measured result. Both times are
-the kick engine's, measured in the PyBullet world by `python -m tools.sim.kick_outcome`
-(`tools/sim/data/kick_outcome.json`; a test keeps them equal). Like the engine's Check Ball, the
+the ball, when the light world gives the ball the kick engine's measured result (the fast kick,
+`MotionRequest.kick_fast`, has its own shorter times). Both times are the kick engine's, measured
+in the PyBullet world by `python -m tools.sim.kick_outcome` (`tools/sim/data/kick_outcome.json`;
+a test keeps them equal). Like the engine's Check Ball, the
 kick is refused `check_ball_time` s after the request when the ball (the ball model's, robot-relative)
 is out of the foot's reach for the requested direction (the engine's reach table, `spl.kick_reach`),
 or after `check_ball_max` s when no ball is known: the robot stood for nothing, as in the PyBullet
@@ -51,10 +52,13 @@ def _clamp(v: float, lo: float, hi: float) -> float:
 @record
 class LightMotionParams:
     strike_delay: float = quantity(1.44, "s", "from the kick request to the ball moving (the kick engine's, measured)")
-    kick_duration: float = quantity(2.615, "s", "how long the kick engine's kick takes (measured)")
+    kick_duration: float = quantity(2.62, "s", "how long the kick engine's kick takes (measured)")
     default_kick_distance: float = quantity(2000.0, "mm", "kick distance when a request names none (the motion engine's default)")
     check_ball_time: float = quantity(0.30, "s", "from the kick request to the kick engine's reach test (head settling and three camera frames)")
     check_ball_max: float = quantity(0.70, "s", "the kick is given up after this long when no ball is known (the kick engine's Check Ball)")
+    fast_strike_delay: float = quantity(0.53, "s", "the fast kick (`MotionRequest.kick_fast`): from the request to the ball moving (measured)")
+    fast_kick_duration: float = quantity(1.2, "s", "... how long it takes (measured)")
+    fast_check_ball_time: float = quantity(0.09, "s", "... from the request to the reach test (head settling and one camera frame)")
     kick_reach: str = text("agent/motion/data/kick_reach.json", "the kick engine's reach table (`python -m tools.motion.kick_reach`), relative to the repository root")
 
 
@@ -77,6 +81,8 @@ class LightMotion(Module):
         self.kick_start = -1.0
         self.kick: tuple[str, float, float] | None = None
         self.struck = False
+        self.fast = False
+        """the running kick is the fast kick"""
         self.last_time = -1.0
 
     def update(self) -> None:
@@ -97,6 +103,7 @@ class LightMotion(Module):
             distance = req.kick_distance if req.kick_distance > 0 else p.default_kick_distance
             self.kick = (req.kick_leg, req.kick_heading, distance)
             self.kick_start = t
+            self.fast = req.kick_fast
             self.struck = self.checked = False
         kicking = False
         strike = False
@@ -104,11 +111,11 @@ class LightMotion(Module):
             self._check_ball(t - self.kick_start)
         if self.kick_start >= 0.0:
             elapsed = t - self.kick_start
-            if elapsed >= p.kick_duration:
+            if elapsed >= (p.fast_kick_duration if self.fast else p.kick_duration):
                 self.kick_start = -1.0
             else:
                 kicking = True
-                if not self.struck and elapsed >= p.strike_delay:
+                if not self.struck and elapsed >= (p.fast_strike_delay if self.fast else p.strike_delay):
                     strike = self.struck = True
         vx = vy = om = 0.0
         if not kicking and not req.stand and not sensors.fallen:
@@ -126,12 +133,13 @@ class LightMotion(Module):
             q[HEAD_YAW], q[HEAD_PITCH] = yaw, pitch
         leg, heading, distance = self.kick if (strike and self.kick) else ("", 0.0, 0.0)
         m.set(MotionCommand(tick=frame.tick, walk_vx=vx, walk_vy=vy, walk_omega=om, joint_targets=q, kick_active=kicking,
-                            camera=req.camera or "top", kick_strike=strike, kick_leg=leg, kick_heading=heading, kick_distance=distance))
+                            camera=req.camera or "top", kick_strike=strike, kick_leg=leg, kick_heading=heading, kick_distance=distance,
+                            kick_fast=strike and self.fast))
 
     def _check_ball(self, elapsed: float) -> None:
         """The kick engine's Check Ball: the leg (when the request left it open) and the reach test."""
         p = self.params
-        if elapsed < p.check_ball_time:
+        if elapsed < (p.fast_check_ball_time if self.fast else p.check_ball_time):
             return
         ball = self.memory.get(BallModel) if self.memory.has(BallModel) else None
         if ball is None or not ball.valid:

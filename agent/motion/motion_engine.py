@@ -3,9 +3,9 @@
 Provides `MotionCommand` on the motion thread. Walk speeds are limited (2011 walk limits and
 acceleration limits) and sent to the body, whose walk model moves the robot; the legs step
 through the inverse kinematics. Head targets from `MotionRequest` are followed at the joint speed
-limits. A rising `MotionRequest.kick` starts the kick state machine (`agent.motion.kick_engine`),
-which stops the walk, fixes the head during Check Ball and takes the ball position from the
-camera frames' `BallPercept`; `MotionCommand.kick_active` is set for the whole kick. While the
+limits. A rising `MotionRequest.kick` starts the kick state machine (`agent.motion.kick_engine`;
+with the fast kick's durations when `kick_fast` is set), which stops the walk, fixes the head
+during Check Ball and takes the ball position from the camera frames' `BallPercept`; `MotionCommand.kick_active` is set for the whole kick. While the
 robot is fallen nothing walks or kicks (a running kick is aborted).
 
 The calibrated kick distance model comes from the file the `kick_model` parameter names (read by
@@ -26,6 +26,7 @@ from agent.motion.kick_engine import (
     KickGeometry,
     KickRequest,
     KickTiming,
+    fast_kick_timing,
 )
 from agent.motion.walk import GaitParameters, WalkGait, WalkLimits
 from spl.nao import HEAD_PITCH_MAX_SPEED, HEAD_YAW_MAX_SPEED, JOINT_INDEX
@@ -50,6 +51,7 @@ class MotionEngineParams:
     gait: GaitParameters = nested(GaitParameters, "the stepping leg motion")
     kick: KickGeometry = nested(KickGeometry, "the kick's foot path")
     kick_timing: KickTiming = nested(KickTiming, "the kick's state durations")
+    fast_kick_timing: KickTiming = nested(KickTiming, "the fast kick's state durations (`MotionRequest.kick_fast`)", factory=fast_kick_timing)
 
 
 class MotionEngine(Module):
@@ -66,7 +68,8 @@ class MotionEngine(Module):
         self.walk = WalkGait(p.walk, p.gait)
         self.model = KickDistanceModel.from_dict(self.data["kick_model"])
         self.kick = KickEngine(self.model, p.kick, p.kick_timing,
-                               check_ball_head=look_at(p.check_ball_look_x, p.check_ball_look_y, 0.0, camera="bottom"))
+                               check_ball_head=look_at(p.check_ball_look_x, p.check_ball_look_y, 0.0, camera="bottom"),
+                               fast_timing=p.fast_kick_timing)
         self.head = HeadController(yaw_speed=p.head_yaw_speed, pitch_speed=p.head_pitch_speed)
         self.prev_kick_request = False
         self.last_camera_index = -1
@@ -94,7 +97,7 @@ class MotionEngine(Module):
             self.kick.abort("fallen")
         elif rising and not self.kick.active:
             distance = req.kick_distance if req.kick_distance > 0 else self.params.kick_default_distance
-            self.kick.start(KickRequest(leg=req.kick_leg, heading=req.kick_heading, distance=distance))
+            self.kick.start(KickRequest(leg=req.kick_leg, heading=req.kick_heading, distance=distance, fast=req.kick_fast))
 
         camera = req.camera or "top"
         vx = vy = om = 0.0

@@ -15,6 +15,7 @@ from agent.motion.kick_engine import (
     KickRequest,
     KickTiming,
     bounded_heading,
+    fast_kick_timing,
     plan_kick,
 )
 
@@ -57,6 +58,29 @@ def test_states_run_in_table_2_order_with_their_durations():
     # check ball: head settle, then three camera frames
     assert timing.head_settle <= spans["check_ball"] <= timing.head_settle + 0.1
     assert 2.0 <= record.duration <= 3.0
+
+
+def test_a_fast_request_runs_the_same_states_with_the_fast_durations():
+    model = KickDistanceModel.load()
+    fast = fast_kick_timing()
+    engine = KickEngine(model, timing=KickTiming(), fast_timing=fast)
+    assert engine.start(KickRequest(leg="right", heading=0.0, distance=1500.0, fast=True))
+    run_kick(engine, (150.0, -50.0))
+    record = engine.last_record
+    assert record is not None and record.aborted == ""
+    assert [s for s, _ in record.state_log] == list(KICK_STATES)
+    entered = dict(record.state_log)
+    spans = {s: entered[KICK_STATES[i + 1]] - entered[s] for i, s in enumerate(KICK_STATES[:-1])}
+    for state in ("shift_weight", "align_1", "align_2", "move_foot_back", "place_foot_down"):
+        assert spans[state] == pytest.approx(getattr(fast, state), abs=0.011)
+    # one camera frame after the head settles; the Kick state (the foot path) is the full kick's
+    assert fast.head_settle <= spans["check_ball"] <= fast.head_settle + 0.04
+    assert record.plan.interpolation_time == pytest.approx(model.interpolation_time(1500.0))
+    assert 1.0 <= record.duration <= 1.4
+    # the next kick without the flag is the full one again
+    assert engine.start(KickRequest(leg="right", heading=0.0, distance=1500.0))
+    run_kick(engine, (150.0, -50.0))
+    assert 2.0 <= engine.last_record.duration <= 3.0
 
 
 def test_check_ball_fixes_the_head_and_uses_the_bottom_camera():

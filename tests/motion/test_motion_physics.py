@@ -13,6 +13,7 @@ from tools.motion.calibration import KickRig
 from agent.motion.kick_engine import KickDistanceModel
 from agent.motion.motion_engine import MotionEngine
 from tools.motion.harness import MotionHarness
+from tools.sim.kick_outcome import kick_once
 from field_server.world import FieldWorld
 from spl.nao import JOINT_INDEX
 
@@ -39,6 +40,19 @@ def test_kick_lands_within_tolerance(rig, leg, heading_deg, distance):
     assert abs(math.degrees(res.heading) - heading_deg) <= 10.0, res.as_dict()
     assert math.degrees(res.max_tilt) < 5.0  # the robot stays standing
     assert 2.0 <= res.duration <= 3.0
+
+
+@pytest.mark.parametrize("leg,heading_deg,distance", [("right", 0.0, 1500.0), ("left", -20.0, 3000.0)])
+def test_the_fast_kick_lands_like_the_full_one_in_half_the_time(rig, leg, heading_deg, distance):
+    res = rig.kick(leg, math.radians(heading_deg), distance, ball_offset=(-3.0, 4.0), fast=True)
+    assert res.aborted == "" and res.moved
+    assert abs(res.distance - distance) <= 0.25 * distance, res.as_dict()
+    assert abs(math.degrees(res.heading) - heading_deg) <= 10.0, res.as_dict()
+    assert math.degrees(res.max_tilt) < 5.0  # the robot stays standing
+    assert 1.0 <= res.duration <= 1.5  # the full kick: 2.0-3.0 s
+    # the foot meets the ball about 0.5 s after the request (the full kick: 1.4 s)
+    moved_after = kick_once(rig, leg, math.radians(heading_deg), distance, (0.0, 0.0), fast=True)["moved_after"]
+    assert moved_after is not None and 0.4 <= moved_after <= 0.7
 
 
 def test_out_of_reach_kick_aborts_cleanly(rig):

@@ -186,14 +186,16 @@ def test_light_motion_times_the_kick_as_the_kick_engine_was_measured():
         measured = json.load(fh)
     assert LightMotion.Params().strike_delay == pytest.approx(measured["strike_delay_s"], abs=0.02)
     assert LightMotion.Params().kick_duration == pytest.approx(measured["kick_duration_s"], abs=0.05)
+    assert LightMotion.Params().fast_strike_delay == pytest.approx(measured["fast_kick"]["strike_delay_s"], abs=0.02)
+    assert LightMotion.Params().fast_kick_duration == pytest.approx(measured["fast_kick"]["kick_duration_s"], abs=0.05)
     assert ball_speed_for_distance(3000.0, ball_rolling_deceleration()) == pytest.approx(math.sqrt(2 * 862.4 * 3000.0), rel=1e-3)
     k = KickOutcome.from_dict(measured)
     assert k.bounded_heading("left", 1.0) == pytest.approx(math.radians(5.0))
     assert k.bounded_heading("right", 1.0) == pytest.approx(math.radians(30.0))
 
 
-def _light_kick(ball_rel, heading=0.0, leg="left", seconds=3.0):
-    """Runs the light motion through one kick request at 30 Hz; (kick_active frames, strikes)."""
+def _light_kick(ball_rel, heading=0.0, leg="left", seconds=3.0, fast=False, strike_times=None):
+    """Runs the light motion through one kick request at 30 Hz; (kick_active seconds, strikes, refused)."""
     from agent.memory import Memory
     from agent.memory.blocks import BallModel, FrameInfo, MotionCommand, MotionRequest, SensorReadings
     from agent.parameters import load_data
@@ -205,11 +207,13 @@ def _light_kick(ball_rel, heading=0.0, leg="left", seconds=3.0):
     active = strikes = 0
     for i in range(int(seconds * 30)):
         m.set(FrameInfo(tick=i * 3, sim_time=i / 30.0, camera_frame=True, camera_index=i))
-        m.set(MotionRequest(kick=i >= 1, kick_leg=leg, kick_heading=heading, kick_distance=1500.0))
+        m.set(MotionRequest(kick=i >= 1, kick_leg=leg, kick_heading=heading, kick_distance=1500.0, kick_fast=fast))
         lm.update()
         c = m.get(MotionCommand)
         active += c.kick_active
         strikes += c.kick_strike
+        if c.kick_strike and strike_times is not None:
+            strike_times.append((i / 30.0 - 1 / 30.0, c.kick_fast))
     return active / 30.0, strikes, lm.refused
 
 
@@ -221,6 +225,40 @@ def test_light_motion_refuses_the_kicks_the_kick_engine_refuses_in_check_ball():
     for ball, heading in (((235.0, 60.0), math.radians(-30.0)), ((165.0, 100.0), math.radians(-30.0)), ((300.0, 50.0), 0.0)):
         active, strikes, refused = _light_kick(ball, heading)
         assert (strikes, refused) == (0, 1) and active == pytest.approx(0.3, abs=0.05), (ball, active)
+
+
+def test_light_motion_times_the_fast_kick_as_the_kick_engine_was_measured():
+    strikes = []
+    active, n, refused = _light_kick((150.0, 65.0), fast=True, strike_times=strikes)
+    assert (n, refused) == (1, 0) and active == pytest.approx(1.2, abs=0.05)
+    assert strikes[0][0] == pytest.approx(0.53, abs=0.034) and strikes[0][1]  # the strike says it is the fast kick
+    strikes.clear()
+    _light_kick((150.0, 65.0), strike_times=strikes)
+    assert strikes[0][0] == pytest.approx(1.44, abs=0.034) and not strikes[0][1]
+    # out of reach: refused after the fast kick's shorter Check Ball
+    active, n, refused = _light_kick((300.0, 50.0), fast=True)
+    assert (n, refused) == (0, 1) and active == pytest.approx(0.1, abs=0.05)
+
+
+def test_a_fast_kick_rolls_the_fast_kicks_measured_distance_with_its_spread():
+    outcome = load_kick_outcome()
+    assert outcome.fast is not None
+    rolled = {}
+    for fast in (False, True):
+        ds = []
+        for seed in range(40):
+            w = LightWorld(np.random.default_rng(seed), kick=outcome)
+            w.add_robot("blue", 4, 0.0, 0.0, 0.0)
+            w.place_ball(150.0, 65.0)  # in front of the left foot
+            w.set_command("blue-4", 0.0, 0.0, 0.0, None, True, strike=("left", 0.0, 2000.0, fast))
+            for _ in range(600):
+                w.step()
+            ds.append(math.hypot(*w.ball))
+        rolled[fast] = np.array(ds)
+    ratio = (1.0 + outcome.fast.distance_bias) / (1.0 + outcome.distance_bias)
+    assert np.median(rolled[True]) == pytest.approx(np.median(rolled[False]) * ratio, rel=0.05)
+    spread = lambda a: 1.4826 * np.median(np.abs(a - np.median(a)))  # noqa: E731
+    assert spread(rolled[True]) / spread(rolled[False]) == pytest.approx(outcome.fast.distance_sigma / outcome.distance_sigma, rel=0.4)
 
 
 def _rest_against_a_standing_robot(world, step, start, velocity):

@@ -87,7 +87,7 @@ class KickRig:
         self.harness.module.kick.model = model
 
     def kick(self, leg: str, heading: float, distance: float, ball_offset: tuple[float, float] = (0.0, 0.0),
-             max_roll_s: float = 9.0) -> KickResult:
+             max_roll_s: float = 9.0, fast: bool = False) -> KickResult:
         h, w = self.harness, self.world
         rx, ry = -1500.0, 0.0
         w.place_robot(h.key, rx, ry, 0.0)
@@ -98,7 +98,7 @@ class KickRig:
         h.request = MotionRequest(stand=True, head_pitch=0.35, camera="bottom")
         h.run(0.3)
         h.request = MotionRequest(stand=True, kick=True, kick_leg=leg, kick_heading=heading, kick_distance=distance,
-                                  head_pitch=0.35, camera="bottom")
+                                  kick_fast=fast, head_pitch=0.35, camera="bottom")
         h.step()
         h.request = MotionRequest(stand=True, head_pitch=0.35, camera="bottom")
         engine = h.module.kick

@@ -299,7 +299,7 @@ class HeadlessGame:
                 iface.set_game_state(game, tick)
             cmd = iface.tick(tick, t, cam, idx, r.sensors, truth)
             if cmd is not None:
-                strike = (cmd.kick_leg, cmd.kick_heading, cmd.kick_distance) if cmd.kick_strike else None
+                strike = (cmd.kick_leg, cmd.kick_heading, cmd.kick_distance, cmd.kick_fast) if cmd.kick_strike else None
                 w.set_command(r.key, cmd.walk_vx, cmd.walk_vy, cmd.walk_omega, cmd.joint_targets, cmd.kick_active, cmd.camera, strike)
         if cam:
             self._count_chasers()

@@ -5,7 +5,8 @@ ball the kick engine's result directly. That result is measured here, with the s
 distance model (`agent/motion/data/kick_model.json`): the engine kicks at requested distances over
 its reach and angles over both legs' range, with a seeded small variation of the ball position, and
 for each kick the time from the request to the ball moving, the rolled distance against the
-requested one and the direction against the requested one are recorded. The summary (medians,
+requested one and the direction against the requested one are recorded; then the fast kick
+(`MotionRequest.kick_fast`) once per distance and leg, summarized apart (`fast_kick`). The summary (medians,
 spreads, reach) is written to `tools/sim/data/kick_outcome.json`, which `spl sim` loads.
 
     python -m tools.sim.kick_outcome [--kicks N] [--seed S] [--out FILE]
@@ -33,7 +34,7 @@ MOVING_SPEED = 50.0
 """mm/s: the ball counts as moving from this speed on."""
 
 
-def kick_once(rig: KickRig, leg: str, heading: float, distance: float, offset: tuple[float, float]) -> dict:
+def kick_once(rig: KickRig, leg: str, heading: float, distance: float, offset: tuple[float, float], fast: bool = False) -> dict:
     h, w = rig.harness, rig.world
     rx, ry = -1500.0, 0.0
     w.place_robot(h.key, rx, ry, 0.0)
@@ -42,7 +43,8 @@ def kick_once(rig: KickRig, leg: str, heading: float, distance: float, offset: t
     w.place_ball(bx, by)
     h.request = MotionRequest(stand=True, head_pitch=0.35, camera="bottom")
     h.run(0.3)
-    h.request = MotionRequest(stand=True, kick=True, kick_leg=leg, kick_heading=heading, kick_distance=distance, head_pitch=0.35, camera="bottom")
+    h.request = MotionRequest(stand=True, kick=True, kick_leg=leg, kick_heading=heading, kick_distance=distance, kick_fast=fast,
+                              head_pitch=0.35, camera="bottom")
     start = w.sim_time
     h.step()
     h.request = MotionRequest(stand=True, head_pitch=0.35, camera="bottom")
@@ -63,7 +65,24 @@ def kick_once(rig: KickRig, leg: str, heading: float, distance: float, offset: t
     d = math.hypot(x - bx, y - by)
     return {"leg": leg, "requested_distance": distance, "requested_heading": heading, "distance": d,
             "heading": math.atan2(y - by, x - bx) if d > 1.0 else 0.0, "moved_after": moved_at, "duration": ended_at,
-            "aborted": rec.aborted if rec else "no kick"}
+            "aborted": rec.aborted if rec else "no kick", "fast": fast}
+
+
+def _figures(results: list[dict]) -> dict:
+    """Timing, distance and direction figures of a set of kicks."""
+    ok = [r for r in results if not r["aborted"] and r["moved_after"] is not None]
+    rel = np.array([(r["distance"] - r["requested_distance"]) / r["requested_distance"] for r in ok])
+    ang = np.array([math.degrees((r["heading"] - r["requested_heading"] + math.pi) % (2 * math.pi) - math.pi) for r in ok])
+    return {
+        "kicks": len(results), "kicks_moving_the_ball": len(ok),
+        "strike_delay_s": round(float(np.median([r["moved_after"] for r in ok])), 3),
+        "strike_delay_s_range": [round(min(r["moved_after"] for r in ok), 3), round(max(r["moved_after"] for r in ok), 3)],
+        "kick_duration_s": round(float(np.median([r["duration"] for r in results if r["duration"] is not None])), 3),
+        "distance_bias": round(float(np.median(rel)), 4),
+        "distance_sigma": round(float(1.4826 * np.median(np.abs(rel - np.median(rel)))), 4),
+        "heading_bias_deg": round(float(np.median(ang)), 3),
+        "heading_sigma_deg": round(float(1.4826 * np.median(np.abs(ang - np.median(ang)))), 3),
+    }
 
 
 def measure(kicks_per_setting: int = 1, seed: int = 0, log=None) -> dict:
@@ -80,27 +99,31 @@ def measure(kicks_per_setting: int = 1, seed: int = 0, log=None) -> dict:
                 if log:
                     log(f"{leg:5s} {dist:5.0f} mm {math.degrees(heading):+4.0f} deg -> {r['distance']:6.0f} mm "
                         f"{math.degrees(r['heading']):+5.1f} deg, moved after {r['moved_after']} s, {r['aborted']}")
+    # the fast kick (MotionRequest.kick_fast): once per distance and leg
+    fast = []
+    for i, dist in enumerate(DISTANCES):
+        for leg in ("left", "right"):
+            ang = ANGLES_LEFT[(i + (leg == "right")) % len(ANGLES_LEFT)]
+            heading = math.radians(ang if leg == "left" else -ang)
+            offset = (float(rig.rng.normal(0, BALL_JITTER)), float(rig.rng.normal(0, BALL_JITTER)))
+            r = kick_once(rig, leg, heading, dist, offset, fast=True)
+            fast.append(r)
+            if log:
+                log(f"fast {leg:5s} {dist:5.0f} mm {math.degrees(heading):+4.0f} deg -> {r['distance']:6.0f} mm "
+                    f"{math.degrees(r['heading']):+5.1f} deg, moved after {r['moved_after']} s, {r['aborted']}")
     rig.close()
-    ok = [r for r in results if not r["aborted"] and r["moved_after"] is not None]
-    rel = np.array([(r["distance"] - r["requested_distance"]) / r["requested_distance"] for r in ok])
-    ang = np.array([math.degrees((r["heading"] - r["requested_heading"] + math.pi) % (2 * math.pi) - math.pi) for r in ok])
     model = KickDistanceModel.load()
     return {
         "form": "achieved distance = clamp(requested, reach) * (1 + N(distance_bias, distance_sigma)); "
                 "achieved heading = requested heading (bounded to the leg's range) + N(heading_bias, heading_sigma)",
         "measured_with": "python -m tools.sim.kick_outcome",
-        "kicks": len(results), "kicks_moving_the_ball": len(ok), "seed": seed,
-        "strike_delay_s": round(float(np.median([r["moved_after"] for r in ok])), 3),
-        "strike_delay_s_range": [round(min(r["moved_after"] for r in ok), 3), round(max(r["moved_after"] for r in ok), 3)],
-        "kick_duration_s": round(float(np.median([r["duration"] for r in results if r["duration"] is not None])), 3),
-        "distance_bias": round(float(np.median(rel)), 4),
-        "distance_sigma": round(float(1.4826 * np.median(np.abs(rel - np.median(rel)))), 4),
-        "heading_bias_deg": round(float(np.median(ang)), 3),
-        "heading_sigma_deg": round(float(1.4826 * np.median(np.abs(ang - np.median(ang)))), 3),
+        "seed": seed,
+        **_figures(results),
         "reach_mm": [round(model.expected_distance(model.t_max), 1), round(model.expected_distance(model.t_min), 1)],
         "angle_inside_deg": round(math.degrees(KickGeometry().angle_inside), 2),
         "angle_outside_deg": round(math.degrees(KickGeometry().angle_outside), 2),
-        "kicks_measured": [{k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items()} for r in results],
+        "fast_kick": _figures(fast),
+        "kicks_measured": [{k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items()} for r in results + fast],
     }
 
 
