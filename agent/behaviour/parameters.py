@@ -46,6 +46,7 @@ class SoccerParams:
     alone_chase_distance: float = quantity(1200.0, "mm", "hearing no teammate, a field player other than the highest-numbered chases only a ball this near; else it holds its number's post (2 defender, 3 supporter)")
     seen_teammate_memory: float = quantity(1.5, "s", "hearing no teammate, a teammate seen (band colour) this recently counts where it was seen")
     seen_teammate_margin: float = quantity(100.0, "mm", "... and a field player leaves the ball to such a teammate this much nearer to it (0: off)")
+    seen_keeper_margin: float = quantity(400.0, "mm", "... unless it is seen within this of the own penalty area: the keeper (seen from afar, a keeper in its area is seen up to 0.2-0.3 m out)")
     # ---- approach and kick
     approach_distance: float = quantity(300.0, "mm", "the point behind the ball the approach aims at")
     circle_radius: float = quantity(380.0, "mm", "radius of the arc walked around the ball")
@@ -76,6 +77,7 @@ class SoccerParams:
     dribble_burst: float = quantity(2.0, "s", "longest time at the ball without a pause (ball holding: 3 s of contact while walking)")
     ball_contact_distance: float = quantity(180.0, "mm", "a ball this near the torso counts as touching it (for the pause)")
     dribble_pause: float = quantity(0.5, "s", "the pause that breaks the contact")
+    fast_kick_opponent_distance: float = quantity(700.0, "mm", "with an opponent this close to the ball the kick is the fast one (the ball moves 0.5 s after the request, not 1.4 s; 0: never)")
     quick_kick_opponent_distance: float = quantity(500.0, "mm", "with no valid kick and an opponent this close to the ball, the first kick no opponent blocks")
     quick_kick_goal_angle: float = quantity(60.0, "deg", "a quick kick goes at most this far off the goal direction")
     contest_aim_distance: float = quantity(0.0, "mm", "with an opponent this close to the ball on the line to the goal, the approach aims past it (0: never; 600 measured no better headless)")

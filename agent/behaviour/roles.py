@@ -139,11 +139,13 @@ def assign_roles(players: Sequence[Player], ball: tuple[float, float] | None, op
         d = math.hypot(ball[0] - me.x, ball[1] - me.y)
         margin, near = params.seen_teammate_margin, params.alone_chase_distance
         if margin > 0.0:
+            keeper_x = -SPL_2011.half_length + SPL_2011.penalty_area_depth + params.seen_keeper_margin
+            keeper_y = SPL_2011.penalty_area_width / 2 + params.seen_keeper_margin
             for x, y in seen_teammates:
-                if x < -SPL_2011.half_length + SPL_2011.penalty_area_depth and abs(y) < SPL_2011.penalty_area_width / 2:
-                    continue  # the keeper, most likely: it clears only its own area
+                if x < keeper_x and abs(y) < keeper_y:
+                    continue  # the keeper, most likely (seen from afar a little outside its area): it clears only its own area
                 dt = math.hypot(ball[0] - x, ball[1] - y)
-                if dt < d - margin and dt <= near:
+                if dt < d - margin and dt <= near - margin:  # clearly within its own chase distance too
                     role = ALONE_POSTS.get(me.player, SUPPORTER)
                     roles[me.player] = role
                     return Assignment(roles, {}, f"no teammate heard: a teammate seen {dt / 1000.0:.1f} m from the ball, "

@@ -517,6 +517,12 @@ class ApproachAndKick(Task):
             s.kick_choice = chosen.kick.name
             if not s.kick_reason:
                 s.kick_reason = "first valid kick in order" if chosen.valid else s.kick_reason
+            # an opponent that reaches the ball before the full kick's foot does (1.4 s) blocks it:
+            # the fast kick's foot meets the ball after 0.5 s
+            near = min([math.hypot(ox - a_ball[0], oy - a_ball[1]) for ox, oy in s.opponents_a], default=math.inf)
+            if near < p.fast_kick_opponent_distance:
+                req.kick_fast = True
+                s.kick_reason += f" (fast kick: an opponent {near / 1000.0:.2f} m from the ball)"
             self.phase, self.wait = "kick", 0
             return True
         # a valid kick exists: step the ball onto the kicking foot, to the spot deepest inside the kick

@@ -109,6 +109,13 @@ def test_hearing_no_teammate_a_field_player_leaves_the_ball_to_a_teammate_it_saw
     assert assign_roles([striker], (striker.x + 3000.0, striker.y), [], P, seen_teammates=[(striker.x + 1000.0, striker.y)]).roles == {4: CHASER}
     keeper_area = (-SPL_2011.half_length + 200.0, 0.0)
     assert assign_roles([team()[1]], (keeper_area[0] + 400.0, 400.0), [], P, seen_teammates=[keeper_area]).roles[2] == CHASER
+    # the keeper seen from afar a little outside its area is still the keeper (the ball in its area
+    # is its to clear), and a teammate seen at the edge of its chase distance may not chase (it
+    # measures its own distance, the seen one is noisy): neither takes the ball from this robot
+    seen_keeper = (-SPL_2011.half_length + SPL_2011.penalty_area_depth + 250.0, 300.0)
+    assert assign_roles([striker], (seen_keeper[0] + 300.0, 500.0), [], P, seen_teammates=[seen_keeper]).roles == {4: CHASER}
+    edge = (striker.x + 1500.0 - P.alone_chase_distance + 50.0, striker.y)
+    assert assign_roles([striker], (striker.x + 1500.0, striker.y), [], P, seen_teammates=[edge]).roles == {4: CHASER}
     # the striker yields too, and the nearer teammate it leaves the ball to is within chase range
     a = assign_roles([striker], (striker.x + 1500.0, striker.y), [], P, seen_teammates=[(striker.x + 1500.0, striker.y + 600.0)])
     assert a.roles == {4: SUPPORTER}

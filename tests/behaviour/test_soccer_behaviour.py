@@ -106,6 +106,21 @@ def test_with_an_opponent_beside_the_ball_a_valid_kick_is_still_taken():
     assert req.kick and trace.kick_choice not in ("", "dribble")
 
 
+def test_with_an_opponent_near_the_ball_the_kick_is_the_fast_one():
+    # an opponent 0.32 m from the ball reaches it before the full kick's foot would (1.4 s)
+    m = memory(pose=(1000.0, -60.0, 0.0), ball=(1165.0, 0.0), opponents=[(1250.0, 300.0)])
+    req, trace = run(m)
+    assert req.kick and req.kick_fast and "fast kick: an opponent 0.31 m" in trace.kick_reason
+    # none within the distance: the full kick
+    far = memory(pose=(1000.0, -60.0, 0.0), ball=(1165.0, 0.0), opponents=[(1500.0, 900.0)])
+    req, trace = run(far)
+    assert req.kick and not req.kick_fast and "fast" not in trace.kick_reason
+    # a team that never takes the fast kick
+    req, _ = run(memory(pose=(1000.0, -60.0, 0.0), ball=(1165.0, 0.0), opponents=[(1250.0, 300.0)]),
+                 params=SoccerParams(fast_kick_opponent_distance=0.0))
+    assert req.kick and not req.kick_fast
+
+
 def test_with_an_opponent_in_front_of_the_ball_it_neither_kicks_at_it_nor_dribbles_into_it():
     m = memory(pose=(1000.0, -60.0, 0.0), ball=(1165.0, 0.0), opponents=[(1420.0, 0.0), (1700.0, 500.0), (1700.0, -500.0)])
     req, trace = run(m)
