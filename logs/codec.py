@@ -6,7 +6,9 @@ A record type (`spl.records`) maps onto one protobuf message in package `spl`: f
 messages, numbered in declaration order. `schema(cls)` gives the binary `FileDescriptorSet`
 that MCAP stores with the channel (schema encoding `protobuf`), so Foxglove and any protobuf
 reader can decode and plot every field; `encode` and `decode` are exact (every double, NaN and
-infinities included).
+infinities included). A log written before a record gained, lost or reordered fields decodes by
+the schema stored in it (`decode(cls, data, schema_data)`): its fields are matched by name, a
+field it lacks takes the record's default, one the record no longer has is dropped.
 
 Why protobuf: it is the binary encoding Foxglove decodes natively (plots, raw messages) and the
 one its own schemas use; MessagePack, the bus encoding, has no schema a viewer understands.
@@ -140,9 +142,37 @@ def _reader(cls: type) -> Callable[[Any], dict]:
     return read
 
 
-def decode(cls: type, data: bytes | memoryview) -> Any:
-    """Parse protobuf bytes of `cls`; malformed bytes or values outside an enum raise `RecordError`."""
+@lru_cache(maxsize=256)
+def _stored_message_class(schema_data: bytes, name: str) -> type:
+    """The message class of `name` in a log's stored `FileDescriptorSet`."""
+    fds = descriptor_pb2.FileDescriptorSet.FromString(schema_data)
+    pool = descriptor_pool.DescriptorPool()
+    for f in fds.file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(name))
+
+
+def _by_name(m: Any) -> dict:
+    """Every field of a protobuf message (nested ones too) as plain data, keyed by field name."""
+    out = {}
+    for fd in m.DESCRIPTOR.fields:
+        v = getattr(m, fd.name)
+        repeated = fd.is_repeated if hasattr(fd, "is_repeated") else fd.label == _F.LABEL_REPEATED
+        if fd.type == _F.TYPE_MESSAGE:
+            out[fd.name] = [_by_name(x) for x in v] if repeated else _by_name(v)
+        else:
+            out[fd.name] = list(v) if repeated else v
+    return out
+
+
+def decode(cls: type, data: bytes | memoryview, schema_data: bytes = b"") -> Any:
+    """Parse protobuf bytes of `cls`; malformed bytes or values outside an enum raise `RecordError`.
+    `schema_data`: the `FileDescriptorSet` the bytes were written with (a log channel's schema),
+    when it is not the record's own, decodes by it and matches fields by name."""
     try:
+        if schema_data and schema_data != schema(cls):
+            m = _stored_message_class(bytes(schema_data), full_name(cls)).FromString(bytes(data))
+            return msgspec.convert(_by_name(m), cls)
         m = _message_class(cls).FromString(bytes(data))
         return msgspec.convert(_reader(cls)(m), cls)
     except RecordError:

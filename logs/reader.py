@@ -80,13 +80,16 @@ class LogMessage:
     data: bytes
     block: str = ""
     """the topic without the file's prefix (`RobotPose` for `/blue/1/RobotPose`)."""
+    schema_data: bytes = b""
+    """the channel's schema as stored in the log (protobuf: the `FileDescriptorSet` it was written with)."""
 
     def record(self) -> Any:
-        """The message as an instance of its record type (its module must have been imported)."""
+        """The message as an instance of its record type (its module must have been imported); a
+        protobuf message decodes by the schema stored with it (fields matched by name)."""
         name = self.schema.rsplit(".", 1)[-1]
         cls = record_type(name)
         if self.encoding == "protobuf":
-            return codec.decode(cls, self.data)
+            return codec.decode(cls, self.data, self.schema_data)
         return json_decode(cls, self.data)
 
 
@@ -415,7 +418,7 @@ class LogFile:
                     sch = schemas.get(ch.schema_id) if ch is not None else None
                     block = topic[len(prefix) + 1:] if prefix and topic.startswith(prefix + "/") else topic.lstrip("/")
                     found.append(LogMessage(topic, sch.name if sch else "", ch.message_encoding if ch else "", t,
-                                            bytes(view[body_at + _MESSAGE.size:end]), block))
+                                            bytes(view[body_at + _MESSAGE.size:end]), block, sch.data if sch else b""))
             elif op == OP_SCHEMA:
                 s = Schema.read(_stream(view[body_at:end]))
                 schemas[s.id] = s

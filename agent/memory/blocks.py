@@ -209,11 +209,12 @@ class MotionRequest:
     kick_leg: KickLeg = text("", "left, right or empty to let motion choose")
     kick_heading: float = quantity(0.0, "rad", "desired ball direction, robot-relative")
     kick_distance: float = quantity(0.0, "mm", "desired kick distance")
-    kick_fast: bool = flag(False, "the fast kick (short wind-up: the ball moves after about 0.5 s instead of 1.4 s)")
     head_yaw: float = quantity(0.0, "rad", "head yaw target")
     head_pitch: float = quantity(0.0, "rad", "head pitch target")
     camera: Camera = text("top", "top or bottom camera")
     stand: bool = flag(True, "stand still (ignore walk speeds)")
+    # fields added later go last: other protobuf readers number the fields of a log's schema in order
+    kick_fast: bool = flag(False, "the fast kick (short wind-up: the ball moves after about 0.5 s instead of 1.4 s)")
 
 
 @record
