@@ -27,6 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "referee-log": ("tools.referee_log", "The referee's decisions in a field.mcap: penalties with evidence, goals, outs"),
     "accuracy": ("tools.accuracy", "Agents' pose and ball errors against the truth in a match folder"),
     "roles": ("tools.roles", "Per team, the share of playing time with no chaser, one, two or more, in a match folder"),
+    "kicks": ("tools.kicks", "What the kicks of a match did: the kick, full or fast, the nearest opponent, the ball's travel"),
     "bench": ("bench.run", "Benchmarks printing JSON figures (match, vision, teamcomm, ...)"),
     "fuzz": ("tools.fuzz", "Hostile input against every receive path of every process (hypothesis), figures as JSON"),
     "vision": ("tools.vision.frame", "Run vision on a saved frame and print detections"),

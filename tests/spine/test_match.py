@@ -115,6 +115,35 @@ def test_a_lone_striker_scores_and_the_summary_records_it(spl_match):
     assert all(r.goal_colour == "yellow" for r in goals)  # blue attacks the yellow goal in the first half
 
 
+def test_spl_kicks_finds_the_kicks_that_scored(spl_match):
+    from tools.kicks import match_kicks
+
+    s = match(spl_match, 5, agents="blue-4", halves=1, half_seconds=45, ready_seconds=5)  # the lone striker's match
+    out = match_kicks(os.path.dirname(s["logs"]["field"]))
+    kicks = out["kicks"]
+    assert s["goals"] and kicks and all(k["agent"] == "blue-4" and k["nearest_opponent"] is None for k in kicks)  # nobody else plays
+    for goal in s["goals"]:
+        # a kick a few seconds before each goal sent the ball on its way
+        before = [k for k in kicks if goal["sim_time"] - 8.0 <= k["time"] < goal["sim_time"]]
+        assert any(k["moved"] and k["travel"] >= 500 for k in before), (goal, kicks)
+    summary = out["summary"]
+    assert summary["all"]["kicks"] == len(kicks) == summary["full"]["kicks"] + summary["fast"]["kicks"]
+    assert summary["all"]["moved"] == pytest.approx(sum(k["moved"] for k in kicks) / len(kicks), abs=1e-3)
+
+
+def test_spl_kicks_names_what_is_missing(tmp_path):
+    import subprocess
+    import sys
+
+    def spl_kicks(*args):
+        return subprocess.run([sys.executable, "-m", "tools.cli", "kicks", *args], capture_output=True, text=True)
+
+    r = spl_kicks(str(tmp_path / "nonexistent"))
+    assert r.returncode != 0 and "no such folder" in r.stderr
+    r = spl_kicks(str(tmp_path))  # a folder, but not a match folder
+    assert r.returncode != 0 and "gamecontroller.mcap" in r.stderr
+
+
 def test_a_crashed_agent_does_not_stop_the_match(spl_match):
     s = match(spl_match, 2, agents="blue-4,red-1,red-3", halves=1, half_seconds=10, ready_seconds=3, crash_agent=["red-3@600"])
     assert s["game_over"]
