@@ -81,6 +81,7 @@ class MultiModelLocalization(Module):
         self._last_time = 0.0
         self._last_odometry = (0.0, 0.0, 0.0)
         self._last_state = ""
+        self._last_first_half = True
         self._was_penalized = False
         self._airborne = 0.0
         self._picked_up = False
@@ -132,7 +133,11 @@ class MultiModelLocalization(Module):
 
     def _game_state_events(self, gs: GameState, ident: RobotIdentity, penalized: bool) -> None:
         f = self.filter
-        if self._was_penalized and not penalized:
+        if gs.first_half != self._last_first_half:
+            # the next half: the teams have changed sides and every robot is put back on the sideline
+            # (or its initial spot); the belief of the half before is where it was, not where it is
+            self._initial_belief(gs, ident)
+        elif self._was_penalized and not penalized:
             f.reset(self._sideline_hypotheses(gs, ident, 1.0, "reenter:sideline"), event="reset:unpenalized")
         elif gs.state == "set" and self._last_state != "set" and not penalized:
             # the referee may have placed the robot at its kick-off position; the ball is at the centre mark
@@ -144,6 +149,7 @@ class MultiModelLocalization(Module):
             f.covs[:, BALL_X, BALL_X] = f.covs[:, BALL_Y, BALL_Y] = bs
             f.covs[:, BALL_VX, BALL_VX] = f.covs[:, BALL_VY, BALL_VY] = 1.0
         self._last_state = gs.state
+        self._last_first_half = gs.first_half
 
     def _body_events(self, sensors: SensorReadings, dt: float, penalized: bool) -> None:
         f = self.filter
@@ -180,6 +186,7 @@ class MultiModelLocalization(Module):
             self._last_time = now
             self._last_odometry = odo
             self._last_state = gs.state
+            self._last_first_half = gs.first_half
             self._initial_belief(gs, ident)
         dt = max(now - self._last_time, 0.0)
         self._last_time = now

@@ -90,6 +90,31 @@ def test_unpenalized_robot_reenters_at_the_sideline():
     assert all(round(h.x) == -1500 for h in lm.hypotheses)
 
 
+def test_at_the_next_half_the_belief_restarts_on_the_new_sides_sideline():
+    m = memory("set")
+    mod = MultiModelLocalization(m, np.random.default_rng(0))
+    mod.update()
+    assert (round(m.get(RobotPose).x), round(m.get(RobotPose).y)) == (-1500, 700)  # blue defends -x in the first half
+    m.set(gs("playing"))
+    step(m, mod, 0.1)
+    m.set(gs("finished"))
+    step(m, mod, 0.2)
+    # half time: the goals change sides, the robots are put on the sideline of their new half
+    second = gs("initial")
+    second.first_half = False
+    for ti in second.teams:
+        ti.goal_colour = "yellow" if ti.goal_colour == "blue" else "blue"
+    m.set(second)
+    step(m, mod, 0.3)
+    lm = m.get(LocalizationModels)
+    assert "reset:initial" in lm.events
+    sideline = [h for h in lm.hypotheses if round(abs(h.y)) == 2000]
+    assert sideline and all(h.x > 0.0 for h in sideline)  # blue now defends +x: its sideline entries are there
+    assert any((round(h.x), round(h.y)) == (1500, -700) for h in lm.hypotheses)  # the kick-off spot, mirrored
+    step(m, mod, 0.4)
+    assert "reset:initial" not in m.get(LocalizationModels).events  # once
+
+
 def test_pickup_spreads_the_belief():
     m = memory("set")
     mod = MultiModelLocalization(m, np.random.default_rng(0))
