@@ -41,6 +41,34 @@ def playing_intervals(run_dir: str) -> list[tuple[float, float]] | None:
     return out
 
 
+def agent_logs(run_dir: str) -> list[str]:
+    """The agents of a match folder with a log (`blue-1`, ...), sorted; none raises `LogError`."""
+    agents = sorted(f[:-5] for f in os.listdir(run_dir) if f.endswith(".mcap") and f[:-5].split("-")[0] in ("blue", "red"))
+    if not agents:
+        raise LogError(f"{run_dir}: no agent logs (blue-N.mcap, red-N.mcap)")
+    return agents
+
+
+def run_folder_command(prog: str, description: str, compute, show, argv: list[str]) -> int:
+    """The command line of a tool that reads one match folder: `compute(run_dir)` gives a dict
+    (printed with `--json`, else by `show`); a missing folder or a `LogError` is a clear error."""
+    p = ArgumentParser(prog=prog, description=description)
+    p.add_argument("run_dir", help="a match folder (runs/<match-id>)")
+    p.add_argument("--json", action="store_true", help="the figures as JSON")
+    args = p.parse_args(argv)
+    if not os.path.isdir(args.run_dir):
+        return fail(prog, f"{args.run_dir}: no such folder")
+    try:
+        out = compute(args.run_dir)
+    except LogError as exc:
+        return fail(prog, str(exc), code=1)
+    if args.json:
+        print(json.dumps(out, indent=1))
+    else:
+        show(out)
+    return 0
+
+
 def _stats(values: list[float]) -> dict:
     if not values:
         return {"n": 0}

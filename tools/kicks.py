@@ -16,18 +16,15 @@ that moved the ball and the median travel, apart for the full and the fast kick.
 from __future__ import annotations
 
 import bisect
-import json
 import math
 import os
 import statistics
 
 from agent.memory import blocks as _agent_blocks  # noqa: F401 - the agent's blocks resolve by schema name
 from logs.reader import Held, LogError, read_records
-from spl.cliutil import ArgumentParser, fail
 from spl.protocol import TruthFrame
-from tools.accuracy import playing_intervals
+from tools.accuracy import agent_logs, playing_intervals, run_folder_command
 
-TEAMS = ("blue", "red")
 WINDOW = 5.0
 """s after the request in which the ball's travel is measured."""
 START_WINDOW = 2.0
@@ -84,9 +81,7 @@ def match_kicks(run_dir: str) -> dict:
     playing = playing_intervals(run_dir)
     if playing is None:
         raise LogError(f"{run_dir}: no gamecontroller.mcap (the playing time is unknown)")
-    agents = sorted(f[:-5] for f in os.listdir(run_dir) if f.endswith(".mcap") and f[:-5].split("-")[0] in TEAMS)
-    if not agents:
-        raise LogError(f"{run_dir}: no agent logs (blue-N.mcap, red-N.mcap)")
+    agents = agent_logs(run_dir)
     times, truths = _truth(run_dir)
     kicks = []
     for agent in agents:
@@ -127,30 +122,14 @@ def summarize(kicks: list[dict]) -> dict:
         bands = {}
         for lo, hi in OPPONENT_BANDS:
             name = f"opponent {lo / 1000.0:.1f}-{hi / 1000.0:.1f} m" if math.isfinite(hi) else f"opponent beyond {lo / 1000.0:.1f} m"
-            near = [k for k in these if (k["nearest_opponent"] if k["nearest_opponent"] is not None else math.inf) >= lo
-                    and (k["nearest_opponent"] if k["nearest_opponent"] is not None else math.inf) < hi]
-            bands[name] = _figures(near)
+            bands[name] = _figures([k for k in these if lo <= (k["nearest_opponent"] if k["nearest_opponent"] is not None else math.inf) < hi])
         out[kind] = {**_figures(these), "by_kick": {name: _figures([k for k in these if k["kick"] == name])
                                                      for name in sorted({k["kick"] for k in these})},
                      "by_opponent": bands}
     return out
 
 
-def command(argv: list[str]) -> int:
-    p = ArgumentParser(prog="spl kicks", description="What the kicks of a match did: per kick request the kick, full or fast, "
-                                                     "the nearest opponent and how far the ball went (from a match folder's logs).")
-    p.add_argument("run_dir", help="a match folder (runs/<match-id>)")
-    p.add_argument("--json", action="store_true", help="every kick and the summary as JSON")
-    args = p.parse_args(argv)
-    if not os.path.isdir(args.run_dir):
-        return fail("spl kicks", f"{args.run_dir}: no such folder")
-    try:
-        out = match_kicks(args.run_dir)
-    except LogError as exc:
-        return fail("spl kicks", str(exc), code=1)
-    if args.json:
-        print(json.dumps(out, indent=1))
-        return 0
+def _show(out: dict) -> None:
     s = out["summary"]
     print(f"{s['all']['kicks']} kicks, {100 * s['all']['moved']:.0f} % moved the ball {MOVED / 1000.0:.1f} m or more "
           f"(median travel {s['all']['median_travel'] / 1000.0:.2f} m)")
@@ -164,4 +143,8 @@ def command(argv: list[str]) -> int:
                 print(f"  {band:24s} {f['kicks']:4d} kicks  moved {100 * f['moved']:5.1f} %  median {f['median_travel'] / 1000.0:.2f} m")
         for name, f in k["by_kick"].items():
             print(f"  {name or '(none)':24s} {f['kicks']:4d} kicks  moved {100 * f['moved']:5.1f} %  median {f['median_travel'] / 1000.0:.2f} m")
-    return 0
+
+
+def command(argv: list[str]) -> int:
+    return run_folder_command("spl kicks", "What the kicks of a match did: per kick request the kick, full or fast, the nearest "
+                              "opponent and how far the ball went (from a match folder's logs).", match_kicks, _show, argv)

@@ -14,7 +14,6 @@ controller's log says playing.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from typing import Iterable
@@ -22,8 +21,7 @@ from typing import Iterable
 from agent.behaviour.roles import CHASER
 from agent.memory import blocks as _agent_blocks  # noqa: F401 - the agent's blocks resolve by schema name
 from logs.reader import Held, LogError, read_records
-from spl.cliutil import ArgumentParser, fail
-from tools.accuracy import playing_intervals
+from tools.accuracy import agent_logs, playing_intervals, run_folder_command
 
 CHASING_ROLES = frozenset((CHASER, "striker"))
 """Roles that go to the ball: the soccer behaviour's chaser, the baseline's striker."""
@@ -63,10 +61,8 @@ def match_chaser_shares(run_dir: str) -> dict:
     playing = playing_intervals(run_dir)
     if playing is None:
         raise LogError(f"{run_dir}: no gamecontroller.mcap (the playing time is unknown)")
-    agents = sorted(f[:-5] for f in os.listdir(run_dir) if f.endswith(".mcap") and f[:-5].split("-")[0] in TEAMS)
+    agents = agent_logs(run_dir)
     teams = [team for team in TEAMS if any(a.startswith(team + "-") for a in agents)]
-    if not agents:
-        raise LogError(f"{run_dir}: no agent logs (blue-N.mcap, red-N.mcap)")
     traces = {a: Held(read_records(os.path.join(run_dir, f"{a}.mcap"), "BehaviourTrace")) for a in agents}
     ends = [h.last_time for h in traces.values()]
     end = min(max(ends), max((b for _, b in playing), default=0.0))
@@ -83,21 +79,12 @@ def match_chaser_shares(run_dir: str) -> dict:
             "chasers": {team: shares[team] for team in teams}}
 
 
-def command(argv: list[str]) -> int:
-    p = ArgumentParser(prog="spl roles", description="Per team, the share of playing time with no chaser, one, two or more (from a match folder's agent logs).")
-    p.add_argument("run_dir", help="a match folder (runs/<match-id>)")
-    p.add_argument("--json", action="store_true")
-    args = p.parse_args(argv)
-    if not os.path.isdir(args.run_dir):
-        return fail("spl roles", f"{args.run_dir}: no such folder")
-    try:
-        out = match_chaser_shares(args.run_dir)
-    except LogError as exc:
-        return fail("spl roles", str(exc), code=1)
-    if args.json:
-        print(json.dumps(out, indent=1))
-        return 0
+def _show(out: dict) -> None:
     for team, s in out["chasers"].items():
         print(f"{team:4s} chasers over {out['playing_seconds'][team]:.0f} s of play: none {100 * s['none']:.1f} %  "
               f"one {100 * s['one']:.1f} %  two or more {100 * s['two_or_more']:.1f} %")
-    return 0
+
+
+def command(argv: list[str]) -> int:
+    return run_folder_command("spl roles", "Per team, the share of playing time with no chaser, one, two or more (from a match folder's agent logs).",
+                              match_chaser_shares, _show, argv)

@@ -85,8 +85,8 @@ def _figures(results: list[dict]) -> dict:
     }
 
 
-def measure(kicks_per_setting: int = 1, seed: int = 0, log=None) -> dict:
-    rig = KickRig(seed, KickDistanceModel.load())
+def _kicks(rig: KickRig, kicks_per_setting: int, fast: bool, log=None) -> list[dict]:
+    """Kicks at every distance, both legs, `kicks_per_setting` each, the angles taking turns."""
     results = []
     for i, dist in enumerate(DISTANCES):
         for leg in ("left", "right"):
@@ -94,23 +94,18 @@ def measure(kicks_per_setting: int = 1, seed: int = 0, log=None) -> dict:
                 ang = ANGLES_LEFT[(i + k + (leg == "right")) % len(ANGLES_LEFT)]
                 heading = math.radians(ang if leg == "left" else -ang)
                 offset = (float(rig.rng.normal(0, BALL_JITTER)), float(rig.rng.normal(0, BALL_JITTER)))
-                r = kick_once(rig, leg, heading, dist, offset)
+                r = kick_once(rig, leg, heading, dist, offset, fast=fast)
                 results.append(r)
                 if log:
-                    log(f"{leg:5s} {dist:5.0f} mm {math.degrees(heading):+4.0f} deg -> {r['distance']:6.0f} mm "
+                    log(f"{'fast ' if fast else ''}{leg:5s} {dist:5.0f} mm {math.degrees(heading):+4.0f} deg -> {r['distance']:6.0f} mm "
                         f"{math.degrees(r['heading']):+5.1f} deg, moved after {r['moved_after']} s, {r['aborted']}")
-    # the fast kick (MotionRequest.kick_fast): once per distance and leg
-    fast = []
-    for i, dist in enumerate(DISTANCES):
-        for leg in ("left", "right"):
-            ang = ANGLES_LEFT[(i + (leg == "right")) % len(ANGLES_LEFT)]
-            heading = math.radians(ang if leg == "left" else -ang)
-            offset = (float(rig.rng.normal(0, BALL_JITTER)), float(rig.rng.normal(0, BALL_JITTER)))
-            r = kick_once(rig, leg, heading, dist, offset, fast=True)
-            fast.append(r)
-            if log:
-                log(f"fast {leg:5s} {dist:5.0f} mm {math.degrees(heading):+4.0f} deg -> {r['distance']:6.0f} mm "
-                    f"{math.degrees(r['heading']):+5.1f} deg, moved after {r['moved_after']} s, {r['aborted']}")
+    return results
+
+
+def measure(kicks_per_setting: int = 1, seed: int = 0, log=None) -> dict:
+    rig = KickRig(seed, KickDistanceModel.load())
+    results = _kicks(rig, kicks_per_setting, False, log)
+    fast = _kicks(rig, 1, True, log)  # the fast kick (MotionRequest.kick_fast): once per distance and leg
     rig.close()
     model = KickDistanceModel.load()
     return {
